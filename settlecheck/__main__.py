@@ -1,0 +1,3 @@
+from settlecheck.cli import main
+
+main()

@@ -1,0 +1,1 @@
+"""Configuration layer: project file schema, component library (no physics, no numerics)."""

@@ -1,0 +1,241 @@
+"""Component library: cited vehicle, rail, fastener, girder and spectrum data shipped as package data.
+
+Every data set is a TOML file under ``settlecheck/data/<kind>/`` with its provenance (source, date,
+evidence, notes) and, for a data set standing in for another train, ``proxy = true`` with the reason.
+Data files hold the **full physical** vehicle and structure; any per-rail reduction is done in
+:mod:`settlecheck.model`, never here.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from settlecheck.config._schema import from_dict, spec
+from settlecheck.errors import InputError
+
+G_ACCEL = 9.81
+"""Gravitational acceleration [m/s^2], fixed in one place (vehicles.md section 2 uses 9.81)."""
+
+KINDS = ("vehicles", "rails", "fasteners", "girders", "spectra")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Provenance:
+    """Where a data set comes from."""
+
+    source: str = spec("source", doc="file path, URL or reference of the source")
+    date: str = spec("date", doc="date of the source or of the encoding")
+    evidence: str = spec("evidence", doc="evidence tags: repo, page, corr, computed, UNVERIFIED")
+    notes: str = spec("notes", default="", doc="free text")
+    proxy: bool = spec("proxy", default=False, doc="true when the set stands in for another")
+    proxy_for: str = spec("proxy_for", default="", doc="what the proxy stands in for")
+    proxy_reason: str = spec("proxy_reason", default="", doc="why a proxy is used")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CarData:
+    """One car of the full physical vehicle (both sides), vertical-plane data."""
+
+    car_body_mass: float = spec("car_body_mass_kg", gt=0, doc="whole car body mass Mc")
+    car_body_pitch_inertia: float = spec("car_body_pitch_inertia_kgm2", gt=0, doc="whole car body Jc")
+    bogie_mass: float = spec("bogie_mass_kg", gt=0, doc="one bogie frame Mt")
+    bogie_pitch_inertia: float = spec("bogie_pitch_inertia_kgm2", gt=0, doc="one bogie frame Jt")
+    wheelset_mass: float = spec("wheelset_mass_kg", gt=0, doc="one wheelset Mw")
+    primary_stiffness: float = spec("primary_stiffness_N_per_m", gt=0, doc="k_pz per axle box")
+    primary_damping: float = spec("primary_damping_Ns_per_m", ge=0, doc="c_pz per axle box (linear)")
+    secondary_stiffness: float = spec("secondary_stiffness_N_per_m", gt=0, doc="k_sz per bogie side")
+    secondary_damping: float = spec("secondary_damping_Ns_per_m", ge=0, doc="c_sz per bogie side")
+    half_bogie_spacing: float = spec("half_bogie_spacing_m", gt=0, doc="l_c")
+    half_wheelbase: float = spec("half_wheelbase_m", gt=0, doc="l_t")
+    overhang_front: float = spec("overhang_front_m", ge=0, doc="front bogie centre to car front end")
+    overhang_rear: float = spec("overhang_rear_m", ge=0, doc="rear bogie centre to car rear end")
+    wheel_radius: float = spec("wheel_radius_m", gt=0, doc="nominal rolling radius R0")
+    damping_linearisation: str = spec("damping_linearisation", default="linear in source",
+                                      doc="how nonlinear dampers were linearised")
+
+    def _check(self, file, path):
+        if self.half_wheelbase >= self.half_bogie_spacing:
+            raise InputError(file, f"{path}.half_wheelbase_m",
+                             f"value {self.half_wheelbase:g} must be smaller than half_bogie_spacing_m "
+                             f"({self.half_bogie_spacing:g})")
+
+    @property
+    def static_wheel_load(self) -> float:
+        """P0 = g (Mc/8 + Mt/4 + Mw/2) [N] (vehicles.md section 2)."""
+        return G_ACCEL * (self.car_body_mass / 8 + self.bogie_mass / 4 + self.wheelset_mass / 2)
+
+    @property
+    def length(self) -> float:
+        """Car length over the body ends [m]."""
+        return self.overhang_front + 2 * self.half_bogie_spacing + self.overhang_rear
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleData:
+    """A train type: car data sets and the formation (order of cars from the front)."""
+
+    id: str = spec("id")
+    name: str = spec("name")
+    provenance: Provenance = spec("provenance")
+    convention_in_source: str = spec("convention_in_source", doc="per axle box / per side, as in source")
+    cars: dict[str, CarData] = spec("cars", doc="car data sets by car id")
+    formation: tuple[str, ...] = spec("formation", min_items=1, doc="car ids from the front")
+    reference_static_wheel_load: float = spec("reference_static_wheel_load_kN", unit=1e3, gt=0,
+                                              doc="P0 of the first car from the data sheet (checked)")
+
+    def _check(self, file, path):
+        for i, car in enumerate(self.formation):
+            if car not in self.cars:
+                raise InputError(file, f"{path}.formation[{i}]".lstrip("."),
+                                 f"car id {car!r} not defined; defined: {', '.join(self.cars)}")
+
+    def car_sequence(self, n_cars: int) -> tuple[CarData, ...]:
+        """Cars of an ``n_cars`` train: the formation, repeated cyclically when longer."""
+        return tuple(self.cars[self.formation[i % len(self.formation)]] for i in range(n_cars))
+
+
+@dataclass(frozen=True, kw_only=True)
+class RailData:
+    """Rail section (one rail)."""
+
+    id: str = spec("id")
+    name: str = spec("name")
+    provenance: Provenance = spec("provenance")
+    youngs_modulus: float = spec("E_Pa", gt=0)
+    second_moment: float = spec("I_m4", gt=0, doc="vertical bending I_y")
+    mass_per_length: float = spec("mass_kg_per_m", gt=0)
+
+    @property
+    def bending_stiffness(self) -> float:
+        """E I [N m^2]."""
+        return self.youngs_modulus * self.second_moment
+
+
+@dataclass(frozen=True, kw_only=True)
+class FastenerData:
+    """Vertical fastener (rail pad) per rail seat."""
+
+    id: str = spec("id")
+    name: str = spec("name")
+    provenance: Provenance = spec("provenance")
+    context: str = spec("context", doc="track type the values were given for")
+    stiffness: float = spec("stiffness_MN_per_m", unit=1e6, gt=0, doc="k_p per rail seat")
+    damping: float = spec("damping_kNs_per_m", unit=1e3, ge=0, doc="c_p per rail seat")
+    spacing: float = spec("spacing_m", gt=0, doc="l_f")
+
+
+@dataclass(frozen=True, kw_only=True)
+class GirderData:
+    """Simply supported girder type (the whole girder, all tracks it carries)."""
+
+    id: str = spec("id")
+    name: str = spec("name")
+    provenance: Provenance = spec("provenance")
+    length: float = spec("length_m", gt=0, doc="girder length end to end")
+    span: float = spec("span_m", gt=0, doc="calculation span = bearing spacing l_b0")
+    bearing_offset: float = spec("bearing_offset_m", ge=0, doc="bearing to girder end l_b1")
+    bending_stiffness: float = spec("EI_Nm2", gt=0, doc="vertical EI of the whole girder")
+    mass_girder: float = spec("mass_girder_kg_per_m", gt=0, doc="structural self-weight")
+    mass_secondary: float = spec("mass_secondary_kg_per_m", ge=0, doc="secondary dead load")
+    mass_track_explicit: float = spec("mass_track_explicit_kg_per_m", ge=0,
+                                      doc="part of the secondary load modelled separately (rails)")
+    damping_ratio: float = spec("damping_ratio", ge=0, lt=1, doc="modal damping ratio, all modes")
+    modes: int = spec("modes", ge=1, le=20, doc="number of vertical modes")
+    first_frequency_hz: float = spec("first_frequency_hz", gt=0, doc="stored f1, checked against EI, m")
+    estimated: bool = spec("estimated", default=False, doc="true when values are derived or estimated")
+
+    def _check(self, file, path):
+        if abs(self.length - self.span - 2 * self.bearing_offset) > 1e-3:
+            raise InputError(file, f"{path}.bearing_offset_m".lstrip("."),
+                             f"length {self.length:g} m != span {self.span:g} m + 2 x offset "
+                             f"{self.bearing_offset:g} m")
+        if self.mass_track_explicit > self.mass_secondary:
+            raise InputError(file, f"{path}.mass_track_explicit_kg_per_m".lstrip("."),
+                             "cannot exceed mass_secondary_kg_per_m")
+
+    @property
+    def mass_per_length(self) -> float:
+        """m_beam = m_girder + m_secondary - m_track_explicit [kg/m] (track-and-bridge.md 4.2)."""
+        return self.mass_girder + self.mass_secondary - self.mass_track_explicit
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpectrumData:
+    """One-sided track irregularity PSD of one component."""
+
+    id: str = spec("id")
+    name: str = spec("name")
+    provenance: Provenance = spec("provenance")
+    standard: str = spec("standard")
+    component: str = spec("component", choices=("vertical", "alignment", "cross_level", "gauge"))
+    form: str = spec("form", choices=("power_law_segments", "german", "fra"))
+    frequency_variable: str = spec("frequency_variable", choices=("f_cycles_per_m", "omega_rad_per_m"))
+    psd_unit: str = spec("psd_unit", choices=("mm2_per_cycle_per_m", "m2_per_rad_per_m",
+                                               "rad2_per_rad_per_m", "cm2_per_rad_per_m"))
+    sidedness: str = spec("sidedness", choices=("one-sided",))
+    segment_rule: str = spec("segment_rule", default="left-closed", choices=("left-closed",))
+    breaks: tuple[float, ...] = spec("breaks", default=(), doc="segment breaks (power_law_segments)")
+    coefficients: tuple[float, ...] = spec("coefficients", default=(), doc="A_i per segment")
+    exponents: tuple[float, ...] = spec("exponents", default=(), doc="n_i per segment")
+    params: dict[str, float] = spec("params", default=None, doc="named parameters (german, fra)")
+    validity_band_m: tuple[float, ...] = spec("validity_band_m", doc="wavelength band [min, max]")
+    default_band_m: tuple[float, ...] = spec("default_band_m", doc="default wavelength band")
+    verified: bool = spec("verified", doc="false prints a warning in the report")
+
+
+_CLASSES = {"vehicles": VehicleData, "rails": RailData, "fasteners": FastenerData,
+            "girders": GirderData, "spectra": SpectrumData}
+
+
+def _data_dir(kind: str):
+    return resources.files("settlecheck") / "data" / kind
+
+
+def list_ids(kind: str) -> list[str]:
+    """Ids of the shipped data sets of one kind, sorted."""
+    return sorted(p.name[:-5] for p in _data_dir(kind).iterdir() if p.name.endswith(".toml"))
+
+
+def load_file(kind: str, path: str | Path):
+    """Load a data file of ``kind`` from a path (strict)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(str(path), "", "file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(str(path), "", f"malformed TOML: {exc}") from None
+    return from_dict(_CLASSES[kind], data, str(path))
+
+
+def load(kind: str, name: str, *, base_dir: Path | None = None, file: str = "<inline>", key: str = ""):
+    """Load a data set by library id, or by path (a name ending in ``.toml``).
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    name : str
+        Library id (e.g. ``"crh380a_v6"``) or a path to a data file, relative to ``base_dir``.
+    file, key : str
+        Where the name was given, for the error message.
+    """
+    if name.endswith(".toml"):
+        p = Path(name)
+        if not p.is_absolute() and base_dir is not None:
+            p = base_dir / p
+        if not p.exists():
+            raise InputError(file, key, f"data file {str(p)!r} not found")
+        return load_file(kind, p)
+    ids = list_ids(kind)
+    if name not in ids:
+        import difflib
+
+        close = difflib.get_close_matches(name, ids, n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise InputError(file, key, f"unknown {kind[:-1]} {name!r}; {hint}available: {', '.join(ids)}")
+    with resources.as_file(_data_dir(kind) / f"{name}.toml") as p:
+        return load_file(kind, p)

@@ -1,0 +1,371 @@
+"""Project file, schema version 1: TOML -> frozen dataclasses in SI units.
+
+Sections: ``[project]``, ``[[line]]`` (one entry per girder line / span type), ``[track]``
+(rail, fastener, irregularity, defects), ``[[fleet]]``, ``[rules]``, ``[analysis]``, ``[report]``,
+``[compute]``. Keys carry their units (``speeds_kmh``, ``settlement_mm``); values are converted to
+SI once, here. Library names are resolved into data objects (:class:`ResolvedProject`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from settlecheck.config import library
+from settlecheck.config._schema import from_dict, spec
+from settlecheck.errors import InputError
+
+SCHEMA_VERSION = 1
+MM = 1e-3
+KMH = 1 / 3.6
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProjectInfo:
+    """Project identification and the design question."""
+
+    name: str = spec("name", doc="project name (shown in the report)")
+    description: str = spec("description", default="")
+    design_settlement: float | None = spec("design_settlement_mm", unit=MM, ge=0, default=None,
+                                           doc="settlement the design must tolerate (check gate)")
+    target_threshold: float | None = spec("target_threshold_mm", unit=MM, gt=0, default=None,
+                                          doc="the governing threshold must be at least this")
+
+
+@dataclass(frozen=True, kw_only=True)
+class LineSpec:
+    """One line of simply supported girders (a span type of the study)."""
+
+    name: str = spec("name", doc="label of this line, e.g. '32 m'")
+    girder: str | None = spec("girder", default=None, doc="girder library id or data-file path")
+    count: int | None = spec("count", ge=1, le=200, default=None, doc="number of girders of type 'girder'")
+    girders: tuple[str, ...] | None = spec("girders", default=None, min_items=1,
+                                           doc="explicit sequence of girder ids/paths (instead of girder x count)")
+    gap: float = spec("gap_m", ge=0, le=2, doc="gap between adjacent girder ends")
+    settled_pier: int | None = spec("settled_pier", ge=0, default=None,
+                                    doc="support index settled for the threshold search (0 = left abutment)")
+    settlement_profile: tuple[float, ...] | None = spec(
+        "settlement_profile_mm", unit=MM, default=None, doc="settlement of every support (check mode)")
+    settlement_range: tuple[float, ...] = spec("settlement_range_mm", unit=MM, ge=0, default=(0.0, 0.030),
+                                               doc="[min, max] of the threshold search")
+
+    def _check(self, file, path):
+        if (self.girder is None) == (self.girders is None):
+            raise InputError(file, f"{path}.girder", "give either 'girder' with 'count' or 'girders' (a list)")
+        if self.girder is not None and self.count is None:
+            raise InputError(file, f"{path}.count", "missing required key (number of girders of type 'girder')")
+        n = self.n_girders
+        if self.settled_pier is None and self.settlement_profile is None:
+            raise InputError(file, f"{path}.settled_pier", "give 'settled_pier' or 'settlement_profile_mm'")
+        if self.settled_pier is not None and self.settled_pier > n:
+            raise InputError(file, f"{path}.settled_pier",
+                             f"value {self.settled_pier} is out of range; allowed: 0..{n} (supports of {n} girders)")
+        if self.settlement_profile is not None and len(self.settlement_profile) != n + 1:
+            raise InputError(file, f"{path}.settlement_profile_mm",
+                             f"has {len(self.settlement_profile)} values; allowed: {n + 1} (one per support)")
+        r = self.settlement_range
+        if len(r) != 2 or not r[1] > r[0]:
+            raise InputError(file, f"{path}.settlement_range_mm",
+                             f"value {[v / MM for v in r]} must be [min, max] with max > min")
+
+    @property
+    def n_girders(self) -> int:
+        """Number of girders in the line [-]."""
+        return self.count if self.girders is None else len(self.girders)
+
+
+@dataclass(frozen=True, kw_only=True)
+class IrregularitySpec:
+    """Random track irregularity (vertical profile)."""
+
+    spectrum: str = spec("spectrum", doc="spectrum library id, or 'none'")
+    band: tuple[float, ...] = spec("band_m", ge=0.1, default=(2.0, 120.0), doc="wavelength band [min, max]")
+    seed: int = spec("seed", ge=0, default=20150202, doc="base seed; realization i uses (seed, i)")
+    realizations: int = spec("realizations", ge=1, le=1000, default=1)
+    method: str = spec("method", default="ifft", choices=("ifft", "harmonic"))
+    ramp: float = spec("ramp_m", ge=0, default=50.0, doc="distance-based ramp-in length at the path start")
+    profile_csv: str | None = spec("profile_csv", default=None,
+                                   doc="measured profile CSV (x_m, z_mm) instead of a spectrum")
+
+    def _check(self, file, path):
+        if len(self.band) != 2 or not self.band[1] > self.band[0]:
+            raise InputError(file, f"{path}.band_m", f"value {list(self.band)} must be [min, max] with max > min")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DefectSpec:
+    """A deterministic profile defect (x measured from the start of the first girder)."""
+
+    kind: str = spec("kind", choices=("cosine-dip", "step", "csv"))
+    depth: float | None = spec("depth_mm", unit=MM, default=None, doc="dip depth (positive = rail lower)")
+    length: float | None = spec("length_m", gt=0, default=None, doc="dip length")
+    centre: float | None = spec("centre_m", default=None, doc="dip centre")
+    height: float | None = spec("height_mm", unit=MM, default=None, doc="step height (positive = lower)")
+    position: float | None = spec("position_m", default=None, doc="step start")
+    ramp_length: float | None = spec("ramp_length_m", ge=0, default=None, doc="step ramp length")
+    path: str | None = spec("path", default=None, doc="CSV file (x_m, z_mm)")
+
+    def _check(self, file, path):
+        need = {"cosine-dip": ("depth", "length", "centre"), "step": ("height", "position", "ramp_length"),
+                "csv": ("path",)}[self.kind]
+        keys = {f.name: f.metadata["key"] for f in dataclasses.fields(self)}
+        for name in need:
+            if getattr(self, name) is None:
+                raise InputError(file, f"{path}.{keys[name]}", f"missing required key for kind '{self.kind}'")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrackSpec:
+    """Ballastless track on the bridge."""
+
+    rail: str = spec("rail", default="chn60", doc="rail library id or path")
+    fastener: str = spec("fastener", default="double_block_default", doc="fastener library id or path")
+    fastener_stiffness: float | None = spec("fastener_stiffness_MN_per_m", unit=1e6, gt=0, default=None,
+                                            doc="override of the fastener stiffness")
+    fastener_damping: float | None = spec("fastener_damping_kNs_per_m", unit=1e3, ge=0, default=None)
+    fastener_spacing: float | None = spec("fastener_spacing_m", gt=0.1, le=2, default=None)
+    support_off_bridge: str = spec("support_off_bridge", default="rigid", choices=("rigid",))
+    wheel_profile: str = spec("wheel_profile", default="worn", choices=("worn", "conical"),
+                              doc="tread for the Hertz constant G")
+    irregularity: IrregularitySpec = spec("irregularity", default=IrregularitySpec(spectrum="none"))
+    defects: tuple[DefectSpec, ...] = spec("defects", default=())
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpeedRange:
+    """A speed range, inclusive."""
+
+    start: float = spec("start", unit=KMH, gt=0, le=600)
+    stop: float = spec("stop", unit=KMH, gt=0, le=600)
+    step: float = spec("step", unit=KMH, gt=0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class FleetEntry:
+    """One train of the fleet."""
+
+    train: str | None = spec("train", default=None, doc="vehicle library id or data-file path")
+    vehicle: library.VehicleData | None = spec("vehicle", default=None, doc="inline vehicle data")
+    label: str | None = spec("label", default=None, doc="name used in tables (default: the train id)")
+    cars: int = spec("cars", ge=1, le=20, doc="number of cars")
+    speeds: tuple[float, ...] | None = spec("speeds_kmh", unit=KMH, gt=0, le=600, min_items=1, default=None)
+    speed_range: SpeedRange | None = spec("speed_range_kmh", default=None)
+
+    def _check(self, file, path):
+        if (self.train is None) == (self.vehicle is None):
+            raise InputError(file, f"{path}.train", "give either 'train' (library id or path) or a [vehicle] table")
+        if (self.speeds is None) == (self.speed_range is None):
+            raise InputError(file, f"{path}.speeds_kmh", "give either 'speeds_kmh' (a list) or 'speed_range_kmh'")
+        r = self.speed_range
+        if r is not None and not r.stop >= r.start:
+            raise InputError(file, f"{path}.speed_range_kmh.stop", f"value {r.stop * 3.6:g} is below start")
+
+    @property
+    def speed_list(self) -> tuple[float, ...]:
+        """Speeds [m/s]."""
+        if self.speeds is not None:
+            return self.speeds
+        r = self.speed_range
+        n = int(round((r.stop - r.start) / r.step + 1e-9))
+        return tuple(r.start + i * r.step for i in range(n + 1))
+
+    @property
+    def name(self) -> str:
+        """Label in tables."""
+        return self.label or (self.train if self.train else self.vehicle.id)
+
+
+@dataclass(frozen=True, kw_only=True)
+class RulesSpec:
+    """Rule sets and limit overrides."""
+
+    sets: tuple[str, ...] = spec("sets", default=("tb10621-2014",), min_items=1, doc="rule set names or paths")
+    overrides: dict[str, float] = spec("overrides", default=None, doc="rule id -> new limit (rule's unit)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class AnalysisSpec:
+    """Numerical settings."""
+
+    dt: float = spec("dt_s", gt=0, le=1e-3, default=1e-4, doc="time step")
+    elements_per_bay: int = spec("elements_per_bay", ge=1, le=4, default=2, doc="rail elements per fastener bay")
+    window_margin: float = spec("window_margin_m", ge=5, le=200, default=40.0,
+                                doc="rail window beyond the first and last wheel")
+    run_in: float = spec("run_in_m", ge=0, default=80.0, doc="plain track before the first girder")
+    evaluation_margin: float = spec("evaluation_margin_m", ge=0, default=30.0,
+                                    doc="evaluation zone = bridge +- this margin")
+    method: str = spec("method", default="superposition", choices=("superposition", "brute-force"))
+    reference_settlement: float = spec("reference_settlement_mm", unit=MM, gt=0, default=0.010,
+                                       doc="d_ref of the per-unit-settlement run")
+    grid_step: float = spec("settlement_grid_step_mm", unit=MM, gt=0, default=0.005,
+                            doc="settlement grid for plots and brute force")
+    characteristic: str = spec("characteristic", default="min", choices=("min", "mean"),
+                               doc="statistic of d* over realizations")
+    verify: str = spec("verify", default="governing", choices=("governing", "all", "none"))
+    output_rate: float = spec("output_rate_hz", gt=0, default=2000.0, doc="rate of the stored time histories")
+    deformation_threshold: float = spec("deformation_threshold_mm", unit=MM, gt=0, default=1e-4,
+                                        doc="|z_r| bound of the deformation length")
+    divergence_factor: float = spec("divergence_factor", gt=1, default=10.0,
+                                    doc="contact force > factor x P0 is treated as divergence")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReportSpec:
+    """Report settings."""
+
+    title: str | None = spec("title", default=None)
+    author: str = spec("author", default="")
+    pdf: bool = spec("pdf", default=True)
+    profile_settlements: tuple[float, ...] = spec("profile_settlements_mm", unit=MM, gt=0,
+                                                  default=(0.005, 0.010, 0.015, 0.020, 0.025, 0.030))
+
+
+@dataclass(frozen=True, kw_only=True)
+class ComputeSpec:
+    """Execution settings."""
+
+    jobs: int = spec("jobs", ge=0, default=0, doc="worker processes (0 = all cores)")
+    scheduler: str | None = spec("scheduler", default=None, doc="Dask scheduler address tcp://host:port")
+    cache_dir: str = spec("cache_dir", default=".settlecheck-cache", doc="result cache (relative to the file)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Project:
+    """A settlecheck project (schema version 1)."""
+
+    schema_version: int = spec("schema_version", ge=1, le=SCHEMA_VERSION)
+    project: ProjectInfo = spec("project")
+    line: tuple[LineSpec, ...] = spec("line", min_items=1)
+    fleet: tuple[FleetEntry, ...] = spec("fleet", min_items=1)
+    track: TrackSpec = spec("track", default=TrackSpec())
+    rules: RulesSpec = spec("rules", default=RulesSpec())
+    analysis: AnalysisSpec = spec("analysis", default=AnalysisSpec())
+    report: ReportSpec = spec("report", default=ReportSpec())
+    compute: ComputeSpec = spec("compute", default=ComputeSpec())
+
+    def _check(self, file, path):
+        names = [ln.name for ln in self.line]
+        if len(set(names)) != len(names):
+            raise InputError(file, "line", f"line names must be unique, got {names}")
+        labels = [f.name for f in self.fleet]
+        if len(set(labels)) != len(labels):
+            raise InputError(file, "fleet", f"train labels must be unique, got {labels}; set 'label'")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResolvedLine:
+    """A line with its girders resolved to data."""
+
+    spec: LineSpec
+    girders: tuple[library.GirderData, ...]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResolvedTrain:
+    """A fleet entry with its vehicle resolved to data."""
+
+    spec: FleetEntry
+    vehicle: library.VehicleData
+
+
+@dataclass(frozen=True, kw_only=True)
+class ResolvedProject:
+    """A validated project with every library reference resolved."""
+
+    project: Project
+    file: str
+    base_dir: Path
+    input_sha256: str
+    rail: library.RailData
+    fastener: library.FastenerData
+    spectrum: library.SpectrumData | None
+    lines: tuple[ResolvedLine, ...]
+    trains: tuple[ResolvedTrain, ...]
+
+    def train(self, name: str) -> ResolvedTrain:
+        """The fleet entry labelled ``name``."""
+        for t in self.trains:
+            if t.spec.name.lower() == name.lower():
+                return t
+        raise InputError(self.file, "--train", f"unknown train {name!r}; fleet: "
+                         f"{', '.join(t.spec.name for t in self.trains)}")
+
+
+def _migrate(data: dict, file: str) -> dict:
+    """Migration hook: bring an older schema version up to :data:`SCHEMA_VERSION`."""
+    version = data.get("schema_version")
+    if not isinstance(version, int) or isinstance(version, bool):
+        raise InputError(file, "schema_version", f"missing or not an integer (got {version!r}); allowed: 1")
+    if version > SCHEMA_VERSION:
+        raise InputError(file, "schema_version", f"value {version} is newer than this settlecheck "
+                         f"(supports <= {SCHEMA_VERSION}); upgrade settlecheck")
+    migrations: dict[int, callable] = {}  # version -> function(dict) -> dict of version + 1
+    while data["schema_version"] < SCHEMA_VERSION:
+        data = migrations[data["schema_version"]](data)
+    return data
+
+
+def parse_project(text: str, file: str = "<inline>") -> Project:
+    """Parse and validate project TOML text (no library resolution)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(file, "", f"malformed TOML: {exc}") from None
+    return from_dict(Project, _migrate(data, file), file)
+
+
+def load_project(path: str | Path) -> ResolvedProject:
+    """Load, validate and resolve a project file.
+
+    Raises
+    ------
+    InputError
+        For any problem with the file, naming the key path, value and allowed range.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except (FileNotFoundError, IsADirectoryError):
+        raise InputError(str(path), "", "project file not found") from None
+    file = str(path)
+    proj = parse_project(raw.decode("utf-8"), file)
+    return resolve(proj, file, path.parent, hashlib.sha256(raw).hexdigest())
+
+
+def resolve(proj: Project, file: str, base_dir: Path, sha: str) -> ResolvedProject:
+    """Resolve library names of ``proj`` into data sets."""
+    t = proj.track
+    rail = library.load("rails", t.rail.lower() if not t.rail.endswith(".toml") else t.rail,
+                        base_dir=base_dir, file=file, key="track.rail")
+    fast = library.load("fasteners", t.fastener.lower() if not t.fastener.endswith(".toml") else t.fastener,
+                        base_dir=base_dir, file=file, key="track.fastener")
+    fast = dataclasses.replace(fast, stiffness=t.fastener_stiffness or fast.stiffness,
+                               damping=fast.damping if t.fastener_damping is None else t.fastener_damping,
+                               spacing=t.fastener_spacing or fast.spacing)
+    irr = t.irregularity
+    spectrum = None
+    if irr.spectrum.lower() != "none":
+        spectrum = library.load("spectra", irr.spectrum.lower(), file=file, key="track.irregularity.spectrum")
+        if spectrum.component != "vertical":
+            raise InputError(file, "track.irregularity.spectrum", f"spectrum {spectrum.id!r} is a "
+                             f"{spectrum.component} spectrum; the vertical model needs a vertical profile spectrum")
+    if irr.profile_csv is not None and spectrum is not None:
+        raise InputError(file, "track.irregularity.profile_csv", "give either a spectrum or a profile CSV, not both")
+    lines = []
+    for i, ln in enumerate(proj.line):
+        names = ln.girders if ln.girders is not None else (ln.girder,) * ln.count
+        gs = tuple(library.load("girders", n.lower() if not n.endswith(".toml") else n, base_dir=base_dir,
+                                file=file, key=f"line[{i}].girder{'s' if ln.girders else ''}") for n in names)
+        lines.append(ResolvedLine(ln, gs))
+    trains = []
+    for i, fl in enumerate(proj.fleet):
+        if fl.vehicle is not None:
+            veh = fl.vehicle
+        else:
+            name = fl.train if fl.train.endswith(".toml") else fl.train.lower()
+            veh = library.load("vehicles", name, base_dir=base_dir, file=file, key=f"fleet[{i}].train")
+        trains.append(ResolvedTrain(fl, veh))
+    return ResolvedProject(proj, file, base_dir, sha, rail, fast, spectrum, tuple(lines), tuple(trains))

@@ -1,0 +1,198 @@
+"""Track random irregularity: spectra, seeded samples, measured profiles (DESIGN.md 3.2, spectra.md).
+
+All spectra are evaluated as a one-sided PSD S(f) in m^2/(1/m) of the spatial frequency f [1/m];
+conversions from the native unit and frequency variable happen once, in :func:`psd`.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.integrate
+
+from settlecheck.config.library import SpectrumData
+from settlecheck.errors import InputError
+
+_UNIT_TO_M2 = {"mm2_per_cycle_per_m": 1e-6, "m2_per_rad_per_m": 1.0, "rad2_per_rad_per_m": 1.0,
+               "cm2_per_rad_per_m": 1e-4}
+
+
+def psd(spectrum: SpectrumData, f: np.ndarray) -> np.ndarray:
+    """One-sided PSD S(f) [m^2/(1/m)] at spatial frequencies ``f`` [1/m].
+
+    For spectra given in Omega [rad/m]: S_f(f) = 2 pi S_Omega(2 pi f). The German cross-level spectrum is
+    an angle spectrum and is converted to the rail height difference with (2b)^2.
+    """
+    f = np.asarray(f, dtype=float)
+    scale = _UNIT_TO_M2[spectrum.psd_unit]
+    if spectrum.form == "power_law_segments":
+        edges = np.asarray(spectrum.breaks)
+        seg = np.searchsorted(edges, f, side="right")  # left-closed segments
+        a = np.asarray(spectrum.coefficients)[seg]
+        n = np.asarray(spectrum.exponents)[seg]
+        return scale * a / f**n
+    p = spectrum.params
+    om = 2 * np.pi * f
+    o2 = om**2
+    if spectrum.form == "german":
+        base = p["A"] * p["Omega_c"] ** 2 / ((o2 + p["Omega_r"] ** 2) * (o2 + p["Omega_c"] ** 2))
+        if spectrum.component in ("vertical", "alignment"):
+            s_om = base
+        elif spectrum.component == "cross_level":
+            s_om = (2 * p["b"]) ** 2 * base / p["b"] ** 2 * o2 / (o2 + p["Omega_s"] ** 2)
+        else:
+            s_om = base * o2 / (o2 + p["Omega_s"] ** 2)
+    else:  # fra
+        if spectrum.component == "vertical":
+            s_om = p["k"] * p["A"] * p["Omega_c"] ** 2 / (o2 * (o2 + p["Omega_c"] ** 2))
+        else:
+            s_om = 4 * p["k"] * p["A"] * p["Omega_c"] ** 2 / ((o2 + p["Omega_c"] ** 2) * (o2 + p["Omega_s"] ** 2))
+    return 2 * np.pi * scale * s_om
+
+
+def target_rms(spectrum: SpectrumData, band_m: tuple[float, float]) -> float:
+    """sqrt(integral of S df) over the wavelength band [m] (quadrature split at the breaks)."""
+    f_lo, f_hi = 1.0 / band_m[1], 1.0 / band_m[0]
+    pts = [b for b in spectrum.breaks if f_lo < b < f_hi]
+    edges = [f_lo, *pts, f_hi]
+    total = sum(scipy.integrate.quad(lambda ff: float(psd(spectrum, np.array([ff]))[0]), a, b, limit=200)[0]
+                for a, b in zip(edges[:-1], edges[1:]))
+    return float(np.sqrt(total))
+
+
+@dataclass(frozen=True)
+class ProfileSample:
+    """A profile on a uniform grid.
+
+    Attributes
+    ----------
+    x0, dx : float
+        First grid point and spacing [m].
+    z : ndarray
+        Profile [m], positive = rail lower than nominal.
+    discrete_rms, target_rms : float
+        sqrt(sum S df) over the generated bins and sqrt(int S df) over the band [m] (nan for CSV input).
+    seed : tuple
+        The seed sequence used, for the record.
+    """
+
+    x0: float
+    dx: float
+    z: np.ndarray
+    discrete_rms: float = float("nan")
+    target_rms: float = float("nan")
+    seed: tuple = ()
+
+    @property
+    def x(self) -> np.ndarray:
+        """Grid positions [m]."""
+        return self.x0 + self.dx * np.arange(len(self.z))
+
+
+def _ramp(x: np.ndarray, x_start: float, ramp: float) -> np.ndarray:
+    """Half-cosine ramp from 0 at x_start to 1 at x_start + ramp [-] (smooth, distance based)."""
+    if ramp <= 0:
+        return np.ones_like(x)
+    u = np.clip((x - x_start) / ramp, 0.0, 1.0)
+    return 0.5 * (1 - np.cos(np.pi * u))
+
+
+def generate_sample(spectrum: SpectrumData, band_m: tuple[float, float], x0: float, length: float, dx: float,
+                    seed: int, realization: int, method: str = "ifft", ramp: float = 50.0) -> ProfileSample:
+    """Seeded random sample of the profile over [x0, x0 + length] [m].
+
+    Parameters
+    ----------
+    band_m : (float, float)
+        Wavelength band [m].
+    dx : float
+        Grid spacing [m]; must resolve the shortest wavelength (dx <= band_m[0] / 4).
+    seed, realization : int
+        Realization i draws from ``numpy.random.default_rng([seed, i])``: independent, reproducible.
+    method : {"ifft", "harmonic"}
+        Periodic IFFT (period = next power of two of the grid) or harmonic superposition with bins of
+        width 1/period at their centres.
+    ramp : float
+        Ramp-in length at the start [m].
+    """
+    if dx > band_m[0] / 4:
+        raise ValueError(f"dx = {dx} m does not resolve the {band_m[0]} m wavelength")
+    n_grid = int(np.ceil(length / dx)) + 1
+    n_fft = 1 << int(np.ceil(np.log2(n_grid)))
+    period = n_fft * dx
+    df = 1.0 / period
+    rng = np.random.default_rng([seed, realization])
+    f_lo, f_hi = 1.0 / band_m[1], 1.0 / band_m[0]
+    x = x0 + dx * np.arange(n_grid)
+    if method == "ifft":
+        k = np.arange(n_fft // 2 + 1)
+        f = k * df
+        inband = (f >= f_lo) & (f <= f_hi) & (k > 0) & (k < n_fft // 2)
+        amp = np.zeros(len(k))
+        amp[inband] = np.sqrt(2 * psd(spectrum, f[inband]) * df)
+        phase = rng.uniform(0, 2 * np.pi, len(k))
+        spec = 0.5 * n_fft * amp * np.exp(1j * phase)
+        z = np.fft.irfft(spec, n=n_fft)[:n_grid]
+        disc = float(np.sqrt(np.sum(amp**2) / 2))
+    else:
+        n_bins = int(np.floor((f_hi - f_lo) / df))
+        fk = f_lo + (np.arange(n_bins) + 0.5) * df
+        amp = np.sqrt(2 * psd(spectrum, fk) * df)
+        phase = rng.uniform(0, 2 * np.pi, n_bins)
+        z = np.zeros(n_grid)
+        for s in range(0, n_bins, 256):  # chunked outer product
+            z += (amp[s:s + 256, None] * np.cos(2 * np.pi * fk[s:s + 256, None] * (x - x0)[None, :]
+                                                  + phase[s:s + 256, None])).sum(axis=0)
+        disc = float(np.sqrt(np.sum(amp**2) / 2))
+    z = z * _ramp(x, x0, ramp)
+    return ProfileSample(x0, dx, z, disc, target_rms(spectrum, band_m), (seed, realization))
+
+
+def read_profile_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a measured profile CSV with header ``x_m,z_mm``; returns x [m] and z [m].
+
+    Raises
+    ------
+    InputError
+        Naming the file and line for a missing header, a non-numeric or non-finite value, or x not
+        strictly increasing.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(str(path), "", "profile CSV not found") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows or [c.strip() for c in rows[0]] != ["x_m", "z_mm"]:
+        raise InputError(str(path), "line 1", f"header must be 'x_m,z_mm', got {','.join(rows[0]) if rows else ''!r}")
+    xs, zs = [], []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != 2:
+            raise InputError(str(path), f"line {lineno}", f"expected 2 columns (x_m, z_mm), got {len(row)}")
+        try:
+            xv, zv = float(row[0]), float(row[1])
+        except ValueError:
+            raise InputError(str(path), f"line {lineno}", f"not a number: {','.join(row)!r}") from None
+        if not (np.isfinite(xv) and np.isfinite(zv)):
+            raise InputError(str(path), f"line {lineno}", f"value is not finite: {','.join(row)!r}")
+        if xs and xv <= xs[-1]:
+            raise InputError(str(path), f"line {lineno}", f"x_m = {xv} must be greater than the previous {xs[-1]}")
+        xs.append(xv)
+        zs.append(zv * 1e-3)
+    if len(xs) < 2:
+        raise InputError(str(path), "", "needs at least two data rows")
+    return np.array(xs), np.array(zs)
+
+
+def welch_psd(sample: ProfileSample, segment_m: float = 512.0) -> tuple[np.ndarray, np.ndarray]:
+    """Welch estimate of the one-sided PSD of a sample: f [1/m], S [m^2/(1/m)]."""
+    import scipy.signal
+
+    nper = min(len(sample.z), int(segment_m / sample.dx))
+    f, s = scipy.signal.welch(sample.z, fs=1.0 / sample.dx, nperseg=nper, detrend="constant")
+    return f, s

@@ -1,0 +1,145 @@
+"""Pier settlement -> static rail deformation (Chen et al. 2015, section 3, corrected; DESIGN.md 3.1).
+
+The rail (E_r I_r) is a simply supported beam of length l over the whole modelled domain, on linear
+fasteners k_p at x_j. With the influence matrix A (deflection at x_i from a unit force at x_j) and the
+girder displacement Z_b under each fastener, the fastener forces solve (I + k_p A) F = k_p Z_b and the rail
+deformation is z_r(x) = sum_j A(x, x_j) F_j. Everything is linear in the settlement vector.
+
+The printed eq. (1)/(2) of the paper has a sign typo in the x_i >= x_j branch; the form used here is
+the textbook one and satisfies Maxwell-Betti (A symmetric), which the tests check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from settlecheck.excitation.geometry import LineGeometry, girder_displacement
+
+
+def influence(x: np.ndarray, xj: np.ndarray, length: float, ei: float) -> np.ndarray:
+    """Deflection at ``x`` from unit forces at ``xj`` of a simply supported beam [m/N].
+
+    Parameters
+    ----------
+    x : ndarray, shape (m,)
+        Observation points, 0 <= x <= length [m].
+    xj : ndarray, shape (n,)
+        Load points [m].
+    length : float
+        Beam length l [m].
+    ei : float
+        Bending stiffness E I [N m^2].
+
+    Returns
+    -------
+    ndarray, shape (m, n)
+        A(x_i, x_j) = b x (l^2 - b^2 - x^2) / (6 EI l) for x <= x_j, b = l - x_j, and the mirror image
+        (a = x_j, x measured from the other end) for x >= x_j.
+    """
+    x = np.asarray(x, dtype=float)[:, None]
+    xj = np.asarray(xj, dtype=float)[None, :]
+    b = length - xj
+    left = b * x * (length**2 - b**2 - x**2)
+    xr = length - x  # mirror: a = xj loaded from the right end
+    right = xj * xr * (length**2 - xj**2 - xr**2)
+    return np.where(x <= xj, left, right) / (6.0 * ei * length)
+
+
+@dataclass(frozen=True)
+class RailDomain:
+    """The modelled rail: a simply supported beam over [x_left, x_right] with fasteners at x_fasteners.
+
+    Fasteners sit at (j - 0.5) l_f from the left rail end, as in the paper.
+    """
+
+    x_left: float
+    x_right: float
+    x_fasteners: np.ndarray
+
+    @property
+    def length(self) -> float:
+        """Rail length l [m]."""
+        return self.x_right - self.x_left
+
+
+def rail_domain(geom: LineGeometry, spacing: float, extension: float) -> RailDomain:
+    """Rail domain covering the line plus ``extension`` [m] of rigid ground at each end."""
+    n = int(np.ceil((geom.end + 2 * extension) / spacing))
+    x_left = -extension
+    xf = x_left + (np.arange(n) + 0.5) * spacing
+    return RailDomain(x_left, x_left + n * spacing, xf)
+
+
+def fastener_forces(dom: RailDomain, z_b: np.ndarray, k_p: float, ei: float) -> np.ndarray:
+    """Fastener forces F = k_p (Z_b - Z_r) from (I + k_p A) F = k_p Z_b [N]."""
+    xs = dom.x_fasteners - dom.x_left
+    a = influence(xs, xs, dom.length, ei)
+    lhs = np.eye(len(xs)) + k_p * a
+    return scipy.linalg.solve(lhs, k_p * np.asarray(z_b), assume_a="pos")
+
+
+def rail_deformation_closed_form(dom: RailDomain, geom: LineGeometry, settlements: np.ndarray,
+                                 k_p: float, ei: float, x: np.ndarray) -> np.ndarray:
+    """Static rail deformation z_r(x) [m] under support ``settlements`` [m] (closed form, eq. 14)."""
+    z_b = girder_displacement(geom, settlements, dom.x_fasteners)
+    forces = fastener_forces(dom, z_b, k_p, ei)
+    x = np.asarray(x, dtype=float)
+    inside = (x >= dom.x_left) & (x <= dom.x_right)
+    out = np.zeros_like(x)
+    xs = dom.x_fasteners - dom.x_left
+    xi = x[inside] - dom.x_left
+    # chunked to bound memory for long query grids
+    res = np.empty_like(xi)
+    for s in range(0, len(xi), 4096):
+        res[s:s + 4096] = influence(xi[s:s + 4096], xs, dom.length, ei) @ forces
+    out[inside] = res
+    return out
+
+
+def rail_deformation_fe(dom: RailDomain, geom: LineGeometry, settlements: np.ndarray, k_p: float,
+                        ei: float, elements_per_bay: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Independent FE solution: Hermite beam elements on discrete springs, banded solve.
+
+    The beam is pinned (w = 0) at both rail ends; springs k_p connect the fastener nodes to the girder
+    displacement. Returns node positions [m] and deflections [m].
+    """
+    spacing = dom.x_fasteners[1] - dom.x_fasteners[0]
+    le = spacing / (2 * elements_per_bay)  # half-bay elements at both rail ends, so nodes hit fasteners
+    n_el = int(round(dom.length / le))
+    x_nodes = dom.x_left + le * np.arange(n_el + 1)
+    n_dof = 2 * (n_el + 1)
+    ke = ei / le**3 * np.array([[12, 6 * le, -12, 6 * le], [6 * le, 4 * le**2, -6 * le, 2 * le**2],
+                                [-12, -6 * le, 12, -6 * le], [6 * le, 2 * le**2, -6 * le, 4 * le**2]])
+    ab = np.zeros((4, n_dof))  # upper banded storage, half-bandwidth 3
+    for e in range(n_el):
+        d0 = 2 * e
+        for i in range(4):
+            for j in range(i, 4):
+                ab[3 - (j - i), d0 + j] += ke[i, j]
+    rhs = np.zeros(n_dof)
+    fast_nodes = np.rint((dom.x_fasteners - dom.x_left) / le).astype(int)
+    ab[3, 2 * fast_nodes] += k_p
+    rhs[2 * fast_nodes] = k_p * girder_displacement(geom, settlements, dom.x_fasteners)
+    # pinned ends: w = 0 at both end nodes (large diagonal would spoil conditioning; eliminate instead)
+    for node in (0, n_el):
+        dof = 2 * node
+        for d in range(1, 4):
+            if dof - d >= 0:
+                ab[3 - d, dof] = 0.0
+            if dof + d < n_dof:
+                ab[3 - d, dof + d] = 0.0
+        ab[3, dof] = 1.0
+        rhs[dof] = 0.0
+    u = scipy.linalg.solveh_banded(ab, rhs)
+    return x_nodes, u[0::2]
+
+
+def deformation_length(x: np.ndarray, z: np.ndarray, threshold: float) -> float:
+    """Length of the deformation area: extent of x where |z| >= threshold [m] (0 if nowhere)."""
+    hit = np.nonzero(np.abs(z) >= threshold)[0]
+    if len(hit) == 0:
+        return 0.0
+    return float(x[hit[-1]] - x[hit[0]])
