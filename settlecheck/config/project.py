@@ -255,7 +255,7 @@ class Project:
             raise InputError(file, "fleet", f"train labels must be unique, got {labels}; set 'label'")
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True)
 class ResolvedLine:
     """A line with its girders resolved to data."""
 
@@ -263,7 +263,7 @@ class ResolvedLine:
     girders: tuple[library.GirderData, ...]
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True)
 class ResolvedTrain:
     """A fleet entry with its vehicle resolved to data."""
 
@@ -271,7 +271,7 @@ class ResolvedTrain:
     vehicle: library.VehicleData
 
 
-@dataclass(frozen=True, kw_only=True)
+@dataclass(frozen=True)
 class ResolvedProject:
     """A validated project with every library reference resolved."""
 

@@ -1,0 +1,1 @@
+"""Analysis layer: cases, simulation driver, indices, sweep, superposition, threshold, execution."""

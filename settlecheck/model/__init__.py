@@ -1,0 +1,1 @@
+"""Model layer: assembly of the vertical train-track-bridge model into plain arrays (no time loop)."""

@@ -1,0 +1,132 @@
+"""Rail on discrete fasteners as Hermite (Euler-Bernoulli) beam elements in banded storage.
+
+The moving window is a uniform rail of ``n_bays`` fastener bays with ``elements_per_bay`` elements per
+bay; fasteners sit on the bay nodes, both window ends are free and rest on a fastener. Because the
+window is uniform, the matrices do not change when it shifts: the effective Newmark matrix is factorised
+once. Banded storage: ``band[d, i] = A[i, i + d]`` for d = 0..3 (symmetric, half-bandwidth 3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+HALF_BANDWIDTH = 3
+
+
+def element_stiffness(ei: float, le: float) -> np.ndarray:
+    """Hermite beam element stiffness [N/m, N, N m] for DOFs (w1, theta1, w2, theta2)."""
+    return ei / le**3 * np.array([[12, 6 * le, -12, 6 * le], [6 * le, 4 * le**2, -6 * le, 2 * le**2],
+                                  [-12, -6 * le, 12, -6 * le], [6 * le, 2 * le**2, -6 * le, 4 * le**2]])
+
+
+def element_mass(m: float, le: float) -> np.ndarray:
+    """Consistent Hermite beam element mass [kg, kg m, kg m^2]."""
+    return m * le / 420 * np.array([[156, 22 * le, 54, -13 * le], [22 * le, 4 * le**2, 13 * le, -3 * le**2],
+                                    [54, 13 * le, 156, -22 * le], [-13 * le, -3 * le**2, -22 * le, 4 * le**2]])
+
+
+def assemble_banded(element: np.ndarray, n_el: int) -> np.ndarray:
+    """Banded upper storage of n_el identical elements in a row (vectorised)."""
+    n_dof = 2 * (n_el + 1)
+    band = np.zeros((HALF_BANDWIDTH + 1, n_dof))
+    starts = 2 * np.arange(n_el)
+    for i in range(4):
+        for j in range(i, 4):
+            np.add.at(band[j - i], starts + i, element[i, j])
+    return band
+
+
+@dataclass(frozen=True)
+class RailWindow:
+    """Banded matrices of the rail window (one rail).
+
+    Attributes
+    ----------
+    stiffness, mass : ndarray, shape (4, n_dof)
+        Banded K (bending + fastener springs) and consistent M.
+    damping_diag : ndarray, shape (n_dof,)
+        Fastener dampers on the fastener w DOFs [N s/m].
+    element_length : float
+        l_e [m].
+    elements_per_bay, n_bays : int
+    spacing : float
+        Fastener spacing l_f [m].
+    """
+
+    stiffness: np.ndarray
+    mass: np.ndarray
+    damping_diag: np.ndarray
+    element_length: float
+    elements_per_bay: int
+    n_bays: int
+    spacing: float
+    fastener_stiffness: float
+    fastener_damping: float
+
+    @property
+    def n_dof(self) -> int:
+        """Number of rail DOFs [-]."""
+        return self.stiffness.shape[1]
+
+    @property
+    def fastener_dofs(self) -> np.ndarray:
+        """w DOF of every window fastener (n_bays + 1 of them)."""
+        return 2 * self.elements_per_bay * np.arange(self.n_bays + 1)
+
+
+def rail_window(ei: float, mass_per_length: float, k_p: float, c_p: float, spacing: float,
+                elements_per_bay: int, n_bays: int) -> RailWindow:
+    """Assemble the rail window matrices."""
+    le = spacing / elements_per_bay
+    n_el = n_bays * elements_per_bay
+    k = assemble_banded(element_stiffness(ei, le), n_el)
+    m = assemble_banded(element_mass(mass_per_length, le), n_el)
+    fd = 2 * elements_per_bay * np.arange(n_bays + 1)
+    k[0, fd] += k_p
+    c = np.zeros(k.shape[1])
+    c[fd] = c_p
+    return RailWindow(k, m, c, le, elements_per_bay, n_bays, spacing, k_p, c_p)
+
+
+def to_scipy_upper(band: np.ndarray) -> np.ndarray:
+    """Convert ``band[d, i] = A[i, i+d]`` to scipy's upper form ``ab[u + i - j, j] = A[i, j]``."""
+    u = band.shape[0] - 1
+    ab = np.zeros_like(band)
+    for d in range(u + 1):
+        ab[u - d, d:] = band[d, : band.shape[1] - d]
+    return ab
+
+
+def banded_ldl(band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """LDL^T factor of a symmetric positive definite banded matrix (upper storage).
+
+    Returns ``lower`` with ``lower[d, i] = L[i, i - d]`` (d = 1..3) and the reciprocal pivots ``1/D``.
+    """
+    n = band.shape[1]
+    b = HALF_BANDWIDTH
+    lower = np.zeros((b + 1, n))
+    dinv = np.zeros(n)
+    d = np.zeros(n)
+    for i in range(n):
+        # L[i, k] D[k] = A[i, k] - sum_{m<k} L[i, m] D[m] L[k, m], for k = i-b..i-1
+        for k in range(max(0, i - b), i):
+            s = band[i - k, k]
+            for m in range(max(0, i - b), k):
+                s -= lower[i - m, i] * d[m] * lower[k - m, k]
+            lower[i - k, i] = s / d[k]
+        s = band[0, i]
+        for m in range(max(0, i - b), i):
+            s -= lower[i - m, i] ** 2 * d[m]
+        if not s > 0:
+            raise ValueError("banded matrix is not positive definite")
+        d[i] = s
+        dinv[i] = 1.0 / s
+    return lower, dinv
+
+
+def hermite(xi: float, le: float) -> np.ndarray:
+    """Hermite shape functions at local coordinate xi in [0, 1] (w1, theta1, w2, theta2)."""
+    return np.array([1 - 3 * xi**2 + 2 * xi**3, le * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3,
+                     le * (-(xi**2) + xi**3)])
