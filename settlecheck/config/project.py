@@ -127,6 +127,8 @@ class TrackSpec:
                                             doc="override of the fastener stiffness")
     fastener_damping: float | None = spec("fastener_damping_kNs_per_m", unit=1e3, ge=0, default=None)
     fastener_spacing: float | None = spec("fastener_spacing_m", gt=0.1, le=2, default=None)
+    track_type: str = spec("track_type", default="ballastless", choices=("ballastless", "ballasted"),
+                           doc="selects the track-type specific rules")
     support_off_bridge: str = spec("support_off_bridge", default="rigid", choices=("rigid",))
     wheel_profile: str = spec("wheel_profile", default="worn", choices=("worn", "conical"),
                               doc="tread for the Hertz constant G")

@@ -1,0 +1,181 @@
+"""Dynamic indices from simulation time histories (DESIGN.md section 5, limits.md sections 3-4).
+
+Every index is computed over the evaluation zone only: a car counts while its centre is in the zone, a
+wheel while it is in the zone. Filters are zero-phase Butterworth (``scipy.signal.sosfiltfilt``) with the
+order and corners given by the rule; they act on the whole history before the zone is cut, so the
+filter's start-up never enters the statistic. All indices are in SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+
+G_ACCEL = 9.81
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    """Zero-phase Butterworth filter.
+
+    Attributes
+    ----------
+    kind : {"none", "lowpass", "highpass", "bandpass"}
+    order : int
+        Order of the underlying Butterworth design (sosfiltfilt doubles the effective order).
+    low_hz, high_hz : float
+        Corner frequencies [Hz] (low for highpass/bandpass, high for lowpass/bandpass).
+    """
+
+    kind: str = "none"
+    order: int = 4
+    low_hz: float = 0.0
+    high_hz: float = 0.0
+
+
+def apply_filter(x: np.ndarray, fs: float, spec: FilterSpec) -> np.ndarray:
+    """Filter the columns of ``x`` (axis 0 = time) zero-phase; ``fs`` is the sample rate [Hz]."""
+    if spec.kind == "none":
+        return x
+    nyq = 0.5 * fs
+    if spec.kind == "lowpass":
+        wn, btype = min(spec.high_hz / nyq, 0.99), "lowpass"
+    elif spec.kind == "highpass":
+        wn, btype = spec.low_hz / nyq, "highpass"
+    else:
+        wn, btype = [spec.low_hz / nyq, min(spec.high_hz / nyq, 0.99)], "bandpass"
+    sos = scipy.signal.butter(spec.order, wn, btype=btype, output="sos")
+    return scipy.signal.sosfiltfilt(sos, x, axis=0)
+
+
+def sample_rate(t: np.ndarray) -> float:
+    """Sample rate of a uniform time axis [Hz]."""
+    return 1.0 / float(t[1] - t[0])
+
+
+def _zone_mask(x: np.ndarray, zone: tuple[float, float]) -> np.ndarray:
+    return (x >= zone[0]) & (x <= zone[1])
+
+
+def carbody_signals(res, location: str) -> np.ndarray:
+    """Car-body floor acceleration (n_t, n_channels) [m/s^2] at ``location``.
+
+    ``"bogie"``: over the front and rear bogie centres (2 channels per car, GB/T 5599 accelerometer
+    position); ``"centre"``: car-body centre; ``"worst"``: all three.
+    """
+    a = res.carbody_acc
+    if location == "centre":
+        return a[:, :, 0]
+    if location == "bogie":
+        return a[:, :, 1:].reshape(a.shape[0], -1)
+    return a.reshape(a.shape[0], -1)
+
+
+def _car_mask(res, zone, location: str) -> np.ndarray:
+    m = _zone_mask(res.car_x(), zone)
+    reps = {"centre": 1, "bogie": 2, "worst": 3}[location]
+    return np.repeat(m, reps, axis=1)
+
+
+def carbody_acceleration(res, zone, location: str = "bogie", filt: FilterSpec = FilterSpec()) -> float:
+    """Peak |a_z| of the car-body floor over the evaluation zone [m/s^2]."""
+    sig = apply_filter(carbody_signals(res, location), sample_rate(res.t), filt)
+    mask = _car_mask(res, zone, location)
+    return float(np.max(np.abs(sig), where=mask, initial=0.0))
+
+
+def wheel_unloading_rate(res, zone, filt: FilterSpec = FilterSpec()) -> float:
+    """max over wheels and time of (P0 - P(t)) / P0, positive part only (form A, limits.md section 4) [-]."""
+    p = apply_filter(res.wheel_force, sample_rate(res.t), filt)
+    rate = (res.static_load[None, :] - p) / res.static_load[None, :]
+    mask = _zone_mask(res.wheel_x(), zone)
+    return float(max(0.0, np.max(rate, where=mask, initial=0.0)))
+
+
+def wheel_rail_force(res, zone, filt: FilterSpec = FilterSpec()) -> float:
+    """Peak wheel-rail vertical force P(t) over the zone [N]."""
+    p = apply_filter(res.wheel_force, sample_rate(res.t), filt)
+    return float(np.max(p, where=_zone_mask(res.wheel_x(), zone), initial=0.0))
+
+
+def sperling_frequency_factor(f: np.ndarray, direction: str = "vertical") -> np.ndarray:
+    """GB 5599 frequency correction F(f) (limits.md section 3) [-]."""
+    f = np.asarray(f, dtype=float)
+    if direction == "vertical":
+        return np.where(f < 5.9, 0.325 * f**2, np.where(f < 20.0, 400.0 / f**2, 1.0))
+    return np.where(f < 5.4, 0.8 * f**2, np.where(f < 26.0, 650.0 / f**2, 1.0))
+
+
+def sperling_segment(a: np.ndarray, fs: float, window: str = "hann", f_band=(0.5, 40.0),
+                     direction: str = "vertical") -> float:
+    """Sperling W of one segment, GB/T 5599 harmonic form with A in m/s^2 (constant 3.57) [-].
+
+    W = (sum_i W_i^10)^(1/10), W_i = 3.57 [(A_i^3 / f_i) F(f_i)]^(1/10), A_i the single-sided peak
+    amplitude of harmonic i (window with coherent-gain correction).
+    """
+    n = len(a)
+    x = a - np.mean(a)
+    win = np.hanning(n) if window == "hann" else np.ones(n)
+    cg = np.sum(win) / n
+    spec = np.fft.rfft(x * win)
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    amp = 2.0 * np.abs(spec) / (n * cg)
+    keep = (f >= f_band[0]) & (f <= f_band[1])
+    fi, ai = f[keep], amp[keep]
+    wi10 = (3.57**10) * (ai**3 / fi) * sperling_frequency_factor(fi, direction)
+    return float(np.sum(wi10) ** 0.1)
+
+
+def sperling_index(res, zone, location: str = "bogie", segment_s: float = 5.0, overlap: float = 0.5,
+                   window: str = "hann") -> float:
+    """Worst-segment vertical Sperling index over the evaluation zone [-].
+
+    Segments of ``segment_s`` seconds with fractional ``overlap`` are cut from the part of each channel
+    inside the zone; a channel whose zone passage is shorter than one segment gives one segment of that
+    length (recorded in the rule notes: W then depends on the length).
+    """
+    fs = sample_rate(res.t)
+    sig = carbody_signals(res, location)
+    mask = _car_mask(res, zone, location)
+    n_seg = int(round(segment_s * fs))
+    step = max(1, int(round(n_seg * (1 - overlap))))
+    worst = 0.0
+    for c in range(sig.shape[1]):
+        idx = np.nonzero(mask[:, c])[0]
+        if len(idx) < 16:
+            continue
+        x = sig[idx[0]:idx[-1] + 1, c]
+        starts = range(0, max(1, len(x) - n_seg + 1), step) if len(x) >= n_seg else [0]
+        for s in starts:
+            worst = max(worst, sperling_segment(x[s:s + n_seg], fs, window))
+    return worst
+
+
+def deck_acceleration(res, filt: FilterSpec = FilterSpec()) -> float:
+    """Peak girder mid-span acceleration [m/s^2] (over the whole run, all girders)."""
+    return float(np.max(np.abs(apply_filter(res.girder_acc, sample_rate(res.t), filt))))
+
+
+def girder_displacement(res) -> float:
+    """Peak girder mid-span displacement [m]."""
+    return float(np.max(np.abs(res.girder_disp)))
+
+
+def rail_displacement(res) -> float:
+    """Peak rail displacement under the leading wheel [m]."""
+    return float(np.max(np.abs(res.rail_disp)))
+
+
+def summary(res, zone) -> dict[str, float]:
+    """The indices every report shows (unfiltered), SI units."""
+    return {
+        "carbody_acc_bogie_m_s2": carbody_acceleration(res, zone, "bogie"),
+        "carbody_acc_centre_m_s2": carbody_acceleration(res, zone, "centre"),
+        "wheel_unloading_rate": wheel_unloading_rate(res, zone),
+        "wheel_force_max_kN": wheel_rail_force(res, zone) / 1e3,
+        "deck_acc_m_s2": deck_acceleration(res),
+        "girder_disp_mm": girder_displacement(res) * 1e3,
+        "rail_disp_mm": rail_displacement(res) * 1e3,
+    }

@@ -1,0 +1,1 @@
+"""Report layer: figures (matplotlib object API -> inline SVG), HTML/PDF rendering, JUnit output."""

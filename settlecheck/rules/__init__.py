@@ -1,0 +1,1 @@
+"""Rules layer: code-limit rule sets (TOML), their evaluation on simulation results, plugins."""

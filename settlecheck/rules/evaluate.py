@@ -1,0 +1,139 @@
+"""Evaluation of rules: outcomes for dynamic indices and static settlement checks.
+
+Every evaluation yields an :class:`Outcome` (rule id, value, limit, utilisation, pass/fail, clause,
+case, override). A rule whose index needs the spatial model is reported as ``not-evaluated`` with the
+reason, never dropped and never faked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from settlecheck.rules.model import UNIT_TO_SI, Rule
+from settlecheck.rules.registry import NEEDS_SPATIAL, NEEDS_STATIC_ZK, STATIC_SETTLEMENT, RuleRegistry
+
+STATUS_PASS = "pass"
+STATUS_FAIL = "fail"
+STATUS_NOT_EVALUATED = "not-evaluated"
+STATUS_NOT_APPLICABLE = "not-applicable"
+
+
+@dataclass(frozen=True)
+class ActiveRule:
+    """A rule with the project's override applied.
+
+    Attributes
+    ----------
+    rule : Rule
+    ruleset : str
+        Id of the rule set.
+    limit_si : float
+        Limit in SI after any override.
+    override : float or None
+        The project's override in the rule's unit, None if none.
+    """
+
+    rule: Rule
+    ruleset: str
+    limit_si: float
+    override: float | None
+
+    @property
+    def id(self) -> str:
+        """Rule id."""
+        return self.rule.id
+
+    @property
+    def kind(self) -> str:
+        """"dynamic", "static" or "not-evaluated"."""
+        if self.rule.index in STATIC_SETTLEMENT:
+            return "static"
+        if self.rule.index in NEEDS_SPATIAL or self.rule.index in NEEDS_STATIC_ZK:
+            return "not-evaluated"
+        return "dynamic"
+
+    @property
+    def not_evaluated_reason(self) -> str:
+        """Why the rule cannot be evaluated by the vertical model."""
+        if self.rule.index in NEEDS_STATIC_ZK:
+            return "not evaluated - needs a static ZK-load analysis of the girder"
+        return "not evaluated - needs the spatial model"
+
+    def to_unit(self, value_si: float) -> float:
+        """Convert an SI value to the rule's unit."""
+        return value_si / UNIT_TO_SI[self.rule.unit]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Result of one rule on one case (values in the rule's unit)."""
+
+    rule_id: str
+    ruleset: str
+    clause: str
+    value: float | None
+    limit: float
+    unit: str
+    utilisation: float | None
+    status: str
+    case: str
+    override: float | None = None
+    note: str = ""
+
+    @property
+    def passed(self) -> bool | None:
+        """True/False, None when not evaluated or not applicable."""
+        return {STATUS_PASS: True, STATUS_FAIL: False}.get(self.status)
+
+
+def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
+    """All rules of the project's rule sets with overrides applied (unknown override ids are errors)."""
+    from settlecheck.errors import InputError
+
+    out = []
+    spec = rp.project.rules
+    for i, name in enumerate(spec.sets):
+        rs = registry.load(name, rp.base_dir, rp.file, f"rules.sets[{i}]")
+        for r in rs.rule:
+            ov = (spec.overrides or {}).get(r.id)
+            lim = r.limit_si if ov is None else ov * UNIT_TO_SI[r.unit]
+            out.append(ActiveRule(r, rs.ruleset.id, lim, ov))
+    ids = {a.id for a in out}
+    for rid, val in (spec.overrides or {}).items():
+        if rid not in ids:
+            raise InputError(rp.file, f"rules.overrides.{rid}", f"no rule with this id in the selected sets "
+                             f"({', '.join(spec.sets)})")
+        if not val > 0:
+            raise InputError(rp.file, f"rules.overrides.{rid}", f"value {val} must be > 0")
+    return out
+
+
+def dynamic_value(registry: RuleRegistry, ar: ActiveRule, res, zone, ctx: dict) -> float:
+    """Index value of a dynamic rule on a result [SI]."""
+    return float(registry.indices[ar.rule.index](res, zone, ar.rule, ctx))
+
+
+def outcome(ar: ActiveRule, value_si: float | None, case: str, applicable: bool = True) -> Outcome:
+    """Outcome of a rule given its SI value (None = not evaluated)."""
+    r = ar.rule
+    lim = ar.to_unit(ar.limit_si)
+    if not applicable:
+        return Outcome(r.id, ar.ruleset, r.clause, None, lim, r.unit, None, STATUS_NOT_APPLICABLE, case, ar.override,
+                       "outside the rule's speed range or track type")
+    if value_si is None:
+        return Outcome(r.id, ar.ruleset, r.clause, None, lim, r.unit, None, STATUS_NOT_EVALUATED, case, ar.override,
+                       ar.not_evaluated_reason)
+    val = ar.to_unit(value_si)
+    ok = r.passes(value_si, ar.limit_si)
+    return Outcome(r.id, ar.ruleset, r.clause, val, lim, r.unit, val / lim, STATUS_PASS if ok else STATUS_FAIL,
+                   case, ar.override)
+
+
+def static_settlement_value(ar: ActiveRule, settlements: np.ndarray) -> float:
+    """Static settlement index of a support settlement vector [m]."""
+    s = np.asarray(settlements, dtype=float)
+    if ar.rule.index == "pier_differential_settlement":
+        return float(np.max(np.abs(np.diff(s)))) if len(s) > 1 else 0.0
+    return float(np.max(np.abs(s)))

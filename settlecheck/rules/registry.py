@@ -1,0 +1,110 @@
+"""Rule registry: shipped rule sets, installed plugins, and the index implementations.
+
+Plugins register under the entry-point group ``settlecheck.rules``. The entry point loads an object
+(module or class) with optional attributes ``INDICES`` (index name -> function(result, zone, rule,
+context) -> value in SI) and ``RULESET_PATHS`` (paths of rule-set TOML files). The registry is a plain
+object built on request; there is no global state, and nothing from a project or rule TOML is executed.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+from settlecheck.analysis import indices as ix
+from settlecheck.errors import InputError
+from settlecheck.rules.model import Rule, RuleSet, load_ruleset_file, shipped_ruleset_paths
+
+ENTRY_POINT_GROUP = "settlecheck.rules"
+
+NEEDS_SPATIAL = {"carbody_lateral_acceleration", "derailment_coefficient", "wheelset_lateral_force",
+                 "sperling_lateral", "track_twist"}
+"""Indices that need the spatial (lateral) model or both rails: reported as not evaluated."""
+NEEDS_STATIC_ZK = {"beam_end_rotation"}
+"""Indices that need a static ZK-load analysis of the girder: reported as not evaluated."""
+STATIC_SETTLEMENT = {"pier_differential_settlement", "pier_uniform_settlement"}
+"""Static settlement checks, evaluated on the settlement vector, never on a time history."""
+
+
+def _filter(rule: Rule, ctx) -> ix.FilterSpec:
+    f = rule.filter
+    high = f.high_hz
+    if f.corner_rule == "en1990":
+        fr = ctx["girder_frequencies"]  # (n_girders, n_modes) [Hz]
+        n3 = fr[:, 2] if fr.shape[1] >= 3 else fr[:, -1]
+        high = float(max(30.0, (1.5 * fr[:, 0]).max(), n3.max()))
+    return ix.FilterSpec(f.kind, f.order, f.low_hz, high)
+
+
+def _carbody(res, zone, rule, ctx):
+    return ix.carbody_acceleration(res, zone, rule.location, _filter(rule, ctx))
+
+
+def _unloading(res, zone, rule, ctx):
+    return ix.wheel_unloading_rate(res, zone, _filter(rule, ctx))
+
+
+def _force(res, zone, rule, ctx):
+    return ix.wheel_rail_force(res, zone, _filter(rule, ctx))
+
+
+def _sperling(res, zone, rule, ctx):
+    return ix.sperling_index(res, zone, rule.location, rule.segment_s, rule.overlap, rule.window)
+
+
+def _deck(res, zone, rule, ctx):
+    return ix.deck_acceleration(res, _filter(rule, ctx))
+
+
+BUILTIN_INDICES = {
+    "carbody_vertical_acceleration": _carbody,
+    "wheel_unloading_rate": _unloading,
+    "wheel_rail_force": _force,
+    "sperling_vertical": _sperling,
+    "deck_vertical_acceleration": _deck,
+}
+
+
+@dataclass
+class RuleRegistry:
+    """Available rule sets (by id) and index implementations (by name)."""
+
+    rulesets: dict[str, Path] = field(default_factory=dict)
+    indices: dict[str, object] = field(default_factory=dict)
+    plugins: list[str] = field(default_factory=list)
+
+    @classmethod
+    def discover(cls) -> RuleRegistry:
+        """Shipped rule sets and built-in indices, plus every installed ``settlecheck.rules`` plugin."""
+        reg = cls(dict(shipped_ruleset_paths()), dict(BUILTIN_INDICES))
+        for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+            obj = ep.load()
+            reg.indices.update(getattr(obj, "INDICES", {}))
+            for p in getattr(obj, "RULESET_PATHS", []):
+                p = Path(p)
+                reg.rulesets[p.stem] = p
+            reg.plugins.append(f"{ep.name} ({ep.value})")
+        return reg
+
+    def load(self, name: str, base_dir: Path | None = None, file: str = "<inline>", key: str = "") -> RuleSet:
+        """Load a rule set by id or path (a name ending in ``.toml``), and check its indices are known."""
+        if name.endswith(".toml"):
+            p = Path(name)
+            if base_dir is not None and not p.is_absolute():
+                p = base_dir / p
+            if not p.exists():
+                raise InputError(file, key, f"rule-set file {str(p)!r} not found")
+        elif name in self.rulesets:
+            p = self.rulesets[name]
+        else:
+            close = difflib.get_close_matches(name, list(self.rulesets), n=1)
+            hint = f"did you mean '{close[0]}'? " if close else ""
+            raise InputError(file, key, f"unknown rule set {name!r}; {hint}available: {', '.join(sorted(self.rulesets))}")
+        rs = load_ruleset_file(p)
+        known = set(self.indices) | NEEDS_SPATIAL | NEEDS_STATIC_ZK | STATIC_SETTLEMENT
+        for i, r in enumerate(rs.rule):
+            if r.index not in known:
+                raise InputError(str(p), f"rule[{i}].index", f"unknown index {r.index!r}; known: {', '.join(sorted(known))}")
+        return rs
