@@ -120,6 +120,12 @@ def check_stability(dt: float, elements_per_bay: int, track: TrackModel, veh: Ve
     k_h = 1.5 * p0 ** (1 / 3) / g
     le = track.spacing / elements_per_bay
     omega = dt * math.sqrt(k_h / (track.mass_per_length * le))
+    m_wheel = float(np.min(veh.mass.ravel()[veh.wheel_dof]))
+    omega_w = dt * math.sqrt(k_h / m_wheel)
+    if omega_w > CONTACT_STABILITY_LIMIT:
+        raise NumericalError(
+            f"unstable configuration: wheel mass {m_wheel:g} kg on the Hertz spring k_H = {k_h:.3g} N/m gives "
+            f"dt*sqrt(k_H/m_w) = {omega_w:.2f} > {CONTACT_STABILITY_LIMIT} at dt = {dt:g} s; reduce dt")
     if omega > CONTACT_STABILITY_LIMIT:
         dt_max = CONTACT_STABILITY_LIMIT / math.sqrt(k_h / (track.mass_per_length * le))
         raise NumericalError(
