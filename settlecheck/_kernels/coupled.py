@@ -67,11 +67,11 @@ def _mass_row(i, n, w, m_band):
 
 
 @jit
-def newmark_rail_step(u, ud, udd, w, y, fext, m_band, c_diag, lower, dinv, dt):
-    """One trapezoidal Newmark step of the banded rail system, in place.
+def newmark_rail_solve(u, ud, udd, w, y, fext, m_band, c_diag, lower, dinv, dt):
+    """Displacement of one trapezoidal Newmark step of the banded rail system, into ``y``.
 
-    Solves (K + 4M/dt^2 + 2C/dt) u+ = f + M (4u/dt^2 + 4ud/dt + udd) + C (2u/dt + ud) with the
-    factor (lower, dinv), then updates ud, udd. The window is uniform, so in the interior the mass band
+    Solves (K + 4M/dt^2 + 2C/dt) y = f + M (4u/dt^2 + 4ud/dt + udd) + C (2u/dt + ud) with the
+    factor (lower, dinv); :func:`newmark_rail_update` then updates the state. The window is uniform, so in the interior the mass band
     is periodic (w row, theta row; 5 non-zeros each) and its coefficients are read once; the
     substitutions carry the previous rows in registers so only one multiply-add is on the critical path.
     """
@@ -114,7 +114,14 @@ def newmark_rail_step(u, ud, udd, w, y, fext, m_band, c_diag, lower, dinv, dt):
         cur = y[i] * dinv[i] - l3[i + 3] * p3 - l2[i + 2] * p2 - l1[i + 1] * p1
         y[i] = cur
         p3, p2, p1 = p2, p1, cur
-    for i in range(n):
+
+
+@jit
+def newmark_rail_update(u, ud, udd, y, dt):
+    """Newmark state update from the new displacement ``y`` (trapezoidal rule), in place."""
+    a0 = 4.0 / (dt * dt)
+    a2 = 4.0 / dt
+    for i in range(u.shape[0]):
         x = y[i]
         a_new = a0 * (x - u[i]) - a2 * ud[i] - udd[i]
         ud[i] += 0.5 * dt * (udd[i] + a_new)
@@ -128,7 +135,7 @@ def simulate_kernel(
     v_mass, v_k, v_c, v_grav, wheel_dof, wheel_offset, hertz_g, p_static, x_veh, v_veh,
     # rail window
     eff_lower, eff_dinv, m_band, c_diag, elem_len, elems_per_bay, spacing, k_p, c_p, u, ud, udd,
-    win_x0, win_fast0,
+    win_x0, win_fast0, resp_cols, resp_half,
     # girders
     fast_girder, fast_phi, g_mass, g_k, g_c, g_mid, q, qd,
     # excitation, motion
@@ -161,7 +168,7 @@ def simulate_kernel(
     acc_prev = np.zeros(n_cars * nd)
     qdd = np.zeros((n_g, n_m))
     qdd_prev = np.zeros((n_g, n_m))
-    force = np.zeros(n_w)
+    force = p_static.copy()  # warm start of the contact Newton iteration
     fext = np.zeros(n)
     y = np.zeros(n)
     wbuf = np.zeros(n)
@@ -232,12 +239,12 @@ def simulate_kernel(
             for m in range(n_m):
                 q_new[g, m] = q[g, m] + qd[g, m] * dt + ((0.5 + psi) * qdd[g, m] - psi * qdd_prev[g, m]) * dt * dt
                 qd_new[g, m] = qd[g, m] + ((1.0 + psi) * qdd[g, m] - psi * qdd_prev[g, m]) * dt
-        # ---- contact forces from predicted wheel and rail positions
+        # ---- contact geometry at t_{n+1}: element and Hermite shape functions under each wheel
         for w in range(n_w):
             xw = x_lead - wheel_offset[w]
             p = (xw - x0) / elem_len
             e = int(math.floor(p))
-            if e < 0 or 2 * e + 3 >= n:
+            if e - resp_half < 0 or 2 * e + 4 + resp_half > n:
                 fail[0] = step
                 fail[1] = w
                 return STATUS_WINDOW
@@ -249,20 +256,6 @@ def simulate_kernel(
             shp[w, 2] = 3 * xi2 - 2 * xi3
             shp[w, 3] = elem_len * (-xi2 + xi3)
             elem[w] = e
-            zr = 0.0
-            for k in range(4):
-                dof = 2 * e + k
-                zr += shp[w, k] * (u[dof] + dt * ud[dof] + 0.5 * dt * dt * udd[dof])
-            delta = x_new[wheel_dof[w]] - zr - _interp(r_grid, r_x0, r_dx, xw)
-            pw = 0.0
-            if delta > 0.0:
-                tt = delta / hertz_g[w]
-                pw = tt * math.sqrt(tt)
-            if not (pw < diverge_factor * p_static[w]):
-                fail[0] = step
-                fail[1] = w
-                return STATUS_CONTACT_FORCE if pw == pw else STATUS_NON_FINITE
-            force[w] = pw
         # ---- external rail loads: girder motion through the fasteners, wheel loads
         for i in range(n):
             fext[i] = 0.0
@@ -278,12 +271,66 @@ def simulate_kernel(
             zb[k] = z
             zbd[k] = zd
             fext[k * shift_dofs] += k_p * z + c_p * zd
+        # ---- Newmark rail step: fused RHS + forward substitution, then back substitution + update
+        newmark_rail_solve(u, ud, udd, wbuf, y, fext, m_band, c_diag, eff_lower, eff_dinv, dt)
+        # ---- contact: implicit with respect to the rail. The rail state just computed is the step without
+        # wheel loads; a wheel load P adds P K_eff^-1 N (local, precomputed columns). Each wheel's P solves
+        # P = H(z_w - r - z_free - g P) (g = N^T K_eff^-1 N) by safeguarded Newton; wheels are processed in
+        # turn so each sees the corrections of the ones before it.
         for w in range(n_w):
             e = elem[w]
+            t_el = e % elems_per_bay
+            base = 2 * e - resp_half
+            z_free = 0.0
+            gc = 0.0
             for k in range(4):
-                fext[2 * e + k] += shp[w, k] * force[w]
-        # ---- Newmark rail step: fused RHS + forward substitution, then back substitution + update
-        newmark_rail_step(u, ud, udd, wbuf, y, fext, m_band, c_diag, eff_lower, eff_dinv, dt)
+                z_free += shp[w, k] * y[2 * e + k]
+                for l in range(4):
+                    gc += shp[w, k] * shp[w, l] * resp_cols[t_el, k, resp_half + l]
+            xw = x_lead - wheel_offset[w]
+            d0 = x_new[wheel_dof[w]] - z_free - _interp(r_grid, r_x0, r_dx, xw)
+            pw = 0.0
+            if d0 > 0.0:
+                gh = hertz_g[w]
+                tt = d0 / gh
+                hi = tt * math.sqrt(tt)
+                lo = 0.0
+                pw = min(max(force[w], lo), hi)
+                for _it in range(50):
+                    dl = d0 - gc * pw
+                    if dl > 0.0:
+                        tt = dl / gh
+                        h = tt * math.sqrt(tt)
+                        dh = 1.5 * math.sqrt(tt) / gh
+                    else:
+                        h = 0.0
+                        dh = 0.0
+                    f = pw - h
+                    if f > 0.0:
+                        hi = pw
+                    else:
+                        lo = pw
+                    p_new = pw - f / (1.0 + gc * dh)
+                    if not (lo <= p_new <= hi):
+                        p_new = 0.5 * (lo + hi)
+                    if abs(p_new - pw) <= 1e-10 * p_static[w]:
+                        pw = p_new
+                        break
+                    pw = p_new
+            if not (pw < diverge_factor * p_static[w]):
+                fail[0] = step
+                fail[1] = w
+                return STATUS_CONTACT_FORCE if pw == pw else STATUS_NON_FINITE
+            force[w] = pw
+            if pw > 0.0:
+                c0 = pw * shp[w, 0]
+                c1 = pw * shp[w, 1]
+                c2 = pw * shp[w, 2]
+                c3 = pw * shp[w, 3]
+                for j in range(2 * resp_half + 4):
+                    y[base + j] += (c0 * resp_cols[t_el, 0, j] + c1 * resp_cols[t_el, 1, j]
+                                    + c2 * resp_cols[t_el, 2, j] + c3 * resp_cols[t_el, 3, j])
+        newmark_rail_update(u, ud, udd, y, dt)
         # ---- girder accelerations from the fastener forces at t_{n+1}
         for g in range(n_g):
             for m in range(n_m):

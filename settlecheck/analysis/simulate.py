@@ -54,6 +54,8 @@ class Numerics:
     window_margin: float = 40.0
     output_rate: float = 2000.0
     divergence_factor: float = 10.0
+    fixed_domain: bool = False
+    """True: one rail domain covering the whole run, never shifted (reference for the moving window)."""
 
 
 @dataclass(frozen=True)
@@ -109,29 +111,25 @@ class SimulationResult:
 
 
 def check_stability(dt: float, elements_per_bay: int, track: TrackModel, veh: VehicleModel) -> None:
-    """Refuse configurations known to be unstable with the explicit contact.
+    """Refuse configurations known to be unstable.
 
-    The explicit Hertz spring acts against the rail mass tributary to one element,
-    Omega = dt sqrt(k_H / (m_r l_e)); with k_H at P0 this is about 0.9 for 2 elements per bay at 1e-4 s
-    (stable), 1.3 for 4 elements per bay at 1e-4 s (unstable, DESIGN.md 4).
+    The wheel-rail contact is solved implicitly with respect to the rail (see the kernel), so the rail
+    mass no longer limits dt; the wheelsets stay explicit (Zhai), so the Hertz spring linearised at the
+    largest P0 on the lightest wheel must satisfy dt sqrt(k_H / m_w) <= :data:`CONTACT_STABILITY_LIMIT`
+    (0.12 for a 950 kg wheelset at 1e-4 s). ``elements_per_bay`` is limited to 1, 2 or 4.
     """
+    if elements_per_bay not in (1, 2, 4):
+        raise NumericalError(f"elements per bay must be 1, 2 or 4, got {elements_per_bay}")
     p0 = float(np.max(veh.static_load))
     g = float(np.min(veh.hertz_g))
     k_h = 1.5 * p0 ** (1 / 3) / g
-    le = track.spacing / elements_per_bay
-    omega = dt * math.sqrt(k_h / (track.mass_per_length * le))
     m_wheel = float(np.min(veh.mass.ravel()[veh.wheel_dof]))
-    omega_w = dt * math.sqrt(k_h / m_wheel)
-    if omega_w > CONTACT_STABILITY_LIMIT:
+    omega = math.sqrt(k_h / m_wheel)
+    if dt * omega > CONTACT_STABILITY_LIMIT:
         raise NumericalError(
             f"unstable configuration: wheel mass {m_wheel:g} kg on the Hertz spring k_H = {k_h:.3g} N/m gives "
-            f"dt*sqrt(k_H/m_w) = {omega_w:.2f} > {CONTACT_STABILITY_LIMIT} at dt = {dt:g} s; reduce dt")
-    if omega > CONTACT_STABILITY_LIMIT:
-        dt_max = CONTACT_STABILITY_LIMIT / math.sqrt(k_h / (track.mass_per_length * le))
-        raise NumericalError(
-            f"unstable configuration: {elements_per_bay} rail elements per fastener bay at dt = {dt:g} s gives "
-            f"dt*sqrt(k_H/(m_r l_e)) = {omega:.2f} > {CONTACT_STABILITY_LIMIT} for the explicit wheel-rail contact; "
-            f"use dt <= {dt_max:.2g} s or fewer elements per bay")
+            f"dt*sqrt(k_H/m_w) = {dt * omega:.2f} > {CONTACT_STABILITY_LIMIT} for the explicit wheelset; "
+            f"use dt_s <= {CONTACT_STABILITY_LIMIT / omega:.2g} s")
 
 
 @functools.lru_cache(maxsize=16)
@@ -144,7 +142,42 @@ def _factor(ei, m, k_p, c_p, spacing, epb, n_bays, dt):
     dinv = np.zeros(eff.shape[1])
     if banded_ldl_factor(eff, lower, dinv) != 0:
         raise NumericalError("effective rail matrix is not positive definite")
-    return win, lower, dinv
+    cols, half = _response_columns(eff, epb, n_bays)
+    return win, lower, dinv, cols, half
+
+
+RESPONSE_TOLERANCE = 1e-9
+"""Columns of K_eff^-1 are truncated where they fall below this fraction of their peak."""
+
+
+def _response_columns(eff: np.ndarray, epb: int, n_bays: int) -> tuple[np.ndarray, int]:
+    """Local columns of K_eff^-1 for unit loads on the 4 DOFs of each element type of a bay.
+
+    The window is uniform, so in its interior the response to a unit load depends only on the element's
+    place within its fastener bay. Returns ``cols[t, k, j]`` (response at DOF 2e - half + j to a unit load on
+    DOF 2e + k of an element of type t) and ``half`` [DOFs].
+    """
+    n = eff.shape[1]
+    ab = railmod.to_scipy_upper(eff)
+    e_ref = (n_bays // 2) * epb
+    full = np.zeros((epb, 4, n))
+    for t in range(epb):
+        for k in range(4):
+            b = np.zeros(n)
+            b[2 * (e_ref + t) + k] = 1.0
+            full[t, k] = scipy.linalg.solveh_banded(ab, b)
+    peak = np.abs(full).max()
+    centre = 2 * e_ref
+    far = np.nonzero(np.abs(full).max(axis=(0, 1)) > RESPONSE_TOLERANCE * peak)[0]
+    half = int(max(centre - far[0], far[-1] - centre - 4 - 2 * (epb - 1), 2))
+    half += half % 2
+    if centre - half < 0 or centre + 2 * epb + 4 + half > n:
+        raise NumericalError("rail window too short for the contact response columns")
+    cols = np.zeros((epb, 4, 2 * half + 4))
+    for t in range(epb):
+        start = 2 * (e_ref + t) - half
+        cols[t] = full[t, :, start:start + 2 * half + 4]
+    return cols, half
 
 
 def _static_state(veh: VehicleModel, win: railmod.RailWindow, win_x0: float, x_lead0: float,
@@ -211,8 +244,9 @@ def run(veh: VehicleModel, track: TrackModel, structure: Structure, profile_x0: 
     """
     check_stability(numerics.dt, numerics.elements_per_bay, track, veh)
     lf = track.spacing
-    n_bays = int(math.ceil((veh.length + 2 * numerics.window_margin) / lf))
-    win, lower, dinv = _factor(track.ei, track.mass_per_length, track.k_p, track.c_p, lf,
+    extra = speed * duration if numerics.fixed_domain else 0.0
+    n_bays = int(math.ceil((veh.length + 2 * numerics.window_margin + extra) / lf))
+    win, lower, dinv, cols, half = _factor(track.ei, track.mass_per_length, track.k_p, track.c_p, lf,
                                numerics.elements_per_bay, n_bays, numerics.dt)
     lead_offset = veh.length + numerics.window_margin
     fx = structure.fast_x
@@ -220,7 +254,7 @@ def run(veh: VehicleModel, track: TrackModel, structure: Structure, profile_x0: 
     if win_fast0 < 0:
         raise NumericalError(f"{label}: the fastener grid does not reach the rear of the rail window")
     win_x0 = float(fx[win_fast0])
-    lead_window_offset = x_lead0 - win_x0
+    lead_window_offset = 1e12 if numerics.fixed_domain else x_lead0 - win_x0
     u, xv = _static_state(veh, win, win_x0, x_lead0, profile_x0, profile_dx, profile)
     n_steps = int(round(duration / numerics.dt))
     dec = max(1, int(round(1.0 / (numerics.dt * numerics.output_rate))))
@@ -237,7 +271,7 @@ def run(veh: VehicleModel, track: TrackModel, structure: Structure, profile_x0: 
         veh.mass, veh.stiffness, veh.damping, veh.gravity, veh.wheel_dof.astype(np.int64), veh.wheel_offset,
         veh.hertz_g, veh.static_load, xv, np.zeros_like(xv),
         lower, dinv, win.mass, win.damping_diag, win.element_length, win.elements_per_bay, lf,
-        track.k_p, track.c_p, u, np.zeros_like(u), np.zeros_like(u), win_x0, win_fast0,
+        track.k_p, track.c_p, u, np.zeros_like(u), np.zeros_like(u), win_x0, win_fast0, cols, half,
         structure.fast_girder, structure.fast_phi, m.modal_mass, m.modal_stiffness, m.modal_damping,
         m.midspan_shape, np.zeros_like(m.modal_mass), np.zeros_like(m.modal_mass),
         profile, profile_x0, profile_dx, numerics.dt, n_steps, speed, x_lead0, lead_window_offset,

@@ -67,7 +67,7 @@ class RailDomain:
 
 def rail_domain(geom: LineGeometry, spacing: float, extension: float) -> RailDomain:
     """Rail domain covering the line plus ``extension`` [m] of rigid ground at each end."""
-    n = int(np.ceil((geom.end + 2 * extension) / spacing))
+    n = int(np.ceil((geom.end + 2 * extension) / spacing - 1e-9))
     x_left = -extension
     xf = x_left + (np.arange(n) + 0.5) * spacing
     return RailDomain(x_left, x_left + n * spacing, xf)

@@ -1,0 +1,89 @@
+"""Benchmark of the coupled model (DESIGN.md section 12).
+
+Case: 8-car train (CRH380A), 10 x 32 m girders, 350 km/h, 5 s simulated, dt = 1e-4 s, with 2 and 1 rail
+elements per fastener bay. Prints the median seconds per run after a warm-up, the DOFs and steps, the cold
+compile (or cache-load) time and the per-case Python set-up time; the last two lines are
+``seconds_per_run_2epb=<float>`` and ``seconds_per_run_1epb=<float>``.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+
+
+def _case():
+    from settlecheck.analysis.context import PROFILE_DX
+    from settlecheck.analysis.simulate import Structure, TrackModel
+    from settlecheck.config import library
+    from settlecheck.excitation import geometry as G
+    from settlecheck.excitation import irregularity as irr
+    from settlecheck.excitation import mapping as M
+    from settlecheck.model.girder import girder_modes, mode_shapes_at
+    from settlecheck.model.vehicle import train_model
+
+    g = library.load("girders", "pc_box_32m")
+    girders = (g,) * 10
+    rail, fast = library.load("rails", "chn60"), library.load("fasteners", "double_block_default")
+    veh = train_model(library.load("vehicles", "crh380a").car_sequence(8), "worn")
+    geom = G.line_geometry(girders, 0.1)
+    modes = girder_modes(girders)
+    x_min, x_max = -120 - veh.length - 60, geom.end + 400
+    j = np.arange(int(np.floor(x_min / fast.spacing)), int(np.ceil(x_max / fast.spacing)))
+    fx = (j + 0.5) * fast.spacing
+    idx, phi = mode_shapes_at(geom, girders, modes.n_modes, fx)
+    st = Structure(fx, idx.astype(np.int64), np.ascontiguousarray(phi), modes)
+    x = np.arange(x_min, x_max, PROFILE_DX)
+    dom = M.rail_domain(geom, fast.spacing, 40.0)
+    settle = M.rail_deformation_closed_form(dom, geom, G.unit_settlement(10, 5) * 0.01, fast.stiffness,
+                                            rail.bending_stiffness, x)
+    sample = irr.generate_sample(library.load("spectra", "tbt3352_vertical"), (2, 120), x[0], x[-1] - x[0],
+                                 PROFILE_DX, 1, 0)
+    profile = settle + sample.z[: len(x)]
+    track = TrackModel(rail.bending_stiffness, rail.mass_per_length, fast.stiffness, fast.damping, fast.spacing)
+    return veh, track, st, x[0], profile
+
+
+def run_benchmark(repeats: int = 3, echo=print) -> dict:
+    """Run the benchmark and print its figures; returns them."""
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    from settlecheck.analysis.simulate import Numerics, _factor, run
+
+    t0 = time.perf_counter()
+    veh, track, st, px0, profile = _case()
+    t_setup_case = time.perf_counter() - t0
+    speed, duration = 350 / 3.6, 5.0
+    echo(f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
+         f"Python {platform.python_version()}")
+    out = {}
+    for epb in (2, 1):
+        num = Numerics(dt=1e-4, elements_per_bay=epb)
+        t0 = time.perf_counter()
+        res = run(veh, track, st, px0, 0.025, profile, speed, -100.0, 0.01, num, "warm-up")
+        cold = time.perf_counter() - t0
+        times = []
+        for _ in range(repeats):
+            _factor.cache_clear()
+            t0 = time.perf_counter()
+            res = run(veh, track, st, px0, 0.025, profile, speed, -100.0, duration, num, "bench")
+            times.append(time.perf_counter() - t0)
+        # per-run Python set-up: everything but the kernel (factor cached, as in a sweep)
+        t0 = time.perf_counter()
+        run(veh, track, st, px0, 0.025, profile, speed, -100.0, 1e-4, num, "setup")
+        setup = time.perf_counter() - t0
+        win = _factor.cache_info()
+        n_bays = int(np.ceil((veh.length + 80) / track.spacing))
+        dofs = 2 * (n_bays * epb + 1) + veh.mass.size + st.modes.modal_mass.size
+        med = statistics.median(times)
+        echo(f"{epb} element(s)/bay: {dofs} DOFs ({2 * (n_bays * epb + 1)} rail), {int(duration / 1e-4)} steps, "
+             f"median {med:.3f} s/run over {repeats} (min {min(times):.3f}), first call (compile or cache load) "
+             f"{cold:.2f} s, per-run set-up {setup * 1e3:.1f} ms, case set-up {t_setup_case * 1e3:.0f} ms "
+             f"[{win.currsize} factor(s) cached]; peak car-body acc {np.abs(res.carbody_acc).max():.3f} m/s^2")
+        out[epb] = med
+    echo(f"seconds_per_run_2epb={out[2]:.4f}")
+    echo(f"seconds_per_run_1epb={out[1]:.4f}")
+    return out

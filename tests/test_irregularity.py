@@ -1,0 +1,133 @@
+"""Track irregularity spectra, seeded samples, measured profiles and defects (DESIGN.md 3.2-3.3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.signal
+from click.testing import CliRunner
+
+from settlecheck.config import library
+from settlecheck.errors import InputError
+from settlecheck.excitation import defects
+from settlecheck.excitation import irregularity as irr
+
+# spectra.md section 7, [computed] reference RMS values [mm]
+TBT_RMS = {"vertical": {(2, 120): 0.715, (2, 200): 1.22, (2, 80): 0.507, (1.5, 120): 0.715},
+           "alignment": {(2, 120): 0.534, (2, 200): 0.668, (2, 80): 0.446},
+           "cross_level": {(2, 120): 0.449, (2, 200): 0.524, (2, 80): 0.400},
+           "gauge": {(2, 120): 0.326, (2, 200): 0.344, (2, 80): 0.310}}
+
+
+@pytest.mark.parametrize("component", sorted(TBT_RMS))
+def test_tbt3352_integral_rms_matches_sheet(component):
+    s = library.load("spectra", f"tbt3352_{component}")
+    for band, ref in TBT_RMS[component].items():
+        assert irr.target_rms(s, band) * 1e3 == pytest.approx(ref, abs=0.0015 + 0.001 * ref)
+
+
+@pytest.mark.parametrize("sid,ref", [("german_low_vertical", 2.57), ("german_low_alignment", 1.86),
+                                     ("german_low_gauge", 0.329), ("german_low_cross_level", 1.81),
+                                     ("german_high_vertical", 4.20), ("german_high_cross_level", 2.96),
+                                     ("fra_class6_vertical", 3.83), ("fra_class1_vertical", 22.9),
+                                     ("fra_class6_cross_level", 2.65)])
+def test_german_fra_rms_match_sheet(sid, ref):
+    assert irr.target_rms(library.load("spectra", sid), (2, 120)) * 1e3 == pytest.approx(ref, rel=0.006)
+
+
+@pytest.mark.parametrize("component", sorted(TBT_RMS))
+def test_tbt3352_continuous_at_breaks(component):
+    s = library.load("spectra", f"tbt3352_{component}")
+    for b in s.breaks:
+        lo, hi = irr.psd(s, np.array([b * (1 - 1e-9), b]))
+        assert abs(hi / lo - 1) < 0.005
+
+
+@pytest.mark.parametrize("component", sorted(TBT_RMS))
+def test_sample_rms_matches_target(component):
+    s = library.load("spectra", f"tbt3352_{component}")
+    dx = 0.25
+    sample = irr.generate_sample(s, (2, 120), 0.0, (2**14 - 1) * dx, dx, 7, 0, ramp=0.0)
+    rms = np.sqrt(np.mean(sample.z**2))
+    assert rms == pytest.approx(sample.discrete_rms, rel=1e-10)  # periodic IFFT: exact for any seed
+    assert rms == pytest.approx(irr.target_rms(s, (2, 120)), rel=0.05)
+
+
+def test_harmonic_superposition_commensurate_exact():
+    s = library.load("spectra", "tbt3352_vertical")
+    dx = 0.25
+    sample = irr.generate_sample(s, (2, 120), 0.0, (2**14 - 1) * dx, dx, 3, 1, method="harmonic", ramp=0.0)
+    # bins at centres of width 1/period are commensurate with the period only on average; the RMS of
+    # a long sample is within 5 % of the target
+    assert np.sqrt(np.mean(sample.z**2)) == pytest.approx(sample.target_rms, rel=0.05)
+
+
+def test_welch_psd_follows_target_in_octave_bands():
+    s = library.load("spectra", "tbt3352_vertical")
+    dx = 0.25
+    sample = irr.generate_sample(s, (2, 120), 0.0, (2**17 - 1) * dx, dx, 11, 0, ramp=0.0)
+    f, p = scipy.signal.welch(sample.z, fs=1 / dx, nperseg=4096)
+    edges = 1 / 120 * 2.0 ** np.arange(0, 6)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        k = (f >= lo) & (f < hi)
+        ratio = np.mean(p[k]) / np.mean(irr.psd(s, f[k]))
+        assert 0.8 < ratio < 1.25, (lo, hi, ratio)
+
+
+def test_seeds_reproducible_and_realizations_independent():
+    s = library.load("spectra", "tbt3352_vertical")
+    a = irr.generate_sample(s, (2, 120), -100, 500, 0.05, 5, 0)
+    b = irr.generate_sample(s, (2, 120), -100, 500, 0.05, 5, 0)
+    c = irr.generate_sample(s, (2, 120), -100, 500, 0.05, 5, 1)
+    assert np.array_equal(a.z, b.z)
+    assert np.corrcoef(a.z, c.z)[0, 1] < 0.5
+    assert a.seed == (5, 0)
+
+
+def test_ramp_in_starts_at_zero():
+    s = library.load("spectra", "tbt3352_vertical")
+    a = irr.generate_sample(s, (2, 120), 0, 500, 0.05, 5, 0, ramp=50.0)
+    assert a.z[0] == 0.0 and abs(a.z[100]) < abs(a.z).max()
+
+
+def test_cosine_dip_definition():
+    x = np.linspace(0, 20, 2001)
+    z = defects.cosine_dip(x, 0.004, 10.0, 10.0)
+    assert z.max() == pytest.approx(0.004) and x[np.argmax(z)] == pytest.approx(10.0)
+    assert z[x < 5].max() == 0 and z[x > 15].max() == 0
+    assert np.interp(7.5, x, z) == pytest.approx(0.002)
+
+
+def test_step_ramp_definition():
+    x = np.linspace(0, 10, 101)
+    z = defects.step(x, 0.002, 4.0, 2.0)
+    assert np.interp(5.0, x, z) == pytest.approx(0.001) and z[-1] == pytest.approx(0.002) and z[0] == 0
+
+
+def test_csv_profile_reproduces_definition(tmp_path):
+    f = tmp_path / "p.csv"
+    f.write_text("x_m,z_mm\n0,0\n10,2.0\n20,0\n")
+    x, z = irr.read_profile_csv(f)
+    assert z[1] == pytest.approx(0.002)
+    assert defects.csv_defect(np.array([5.0, 30.0]), f) == pytest.approx([0.001, 0.0])
+
+
+@pytest.mark.parametrize("text,line", [("x,z\n0,0\n", "line 1"), ("x_m,z_mm\n0,0\n1,abc\n", "line 3"),
+                                       ("x_m,z_mm\n0,0\n2,1\n1,1\n", "line 4"), ("x_m,z_mm\n0,0,1\n", "line 2"),
+                                       ("x_m,z_mm\n0,0\n1,nan\n", "line 3")])
+def test_malformed_csv_names_file_and_line(tmp_path, text, line):
+    f = tmp_path / "bad.csv"
+    f.write_text(text)
+    with pytest.raises(InputError) as e:
+        irr.read_profile_csv(f)
+    assert e.value.key == line and str(f) in str(e.value)
+
+
+def test_malformed_csv_gives_exit_2_through_cli(tmp_path, quick):
+    from settlecheck.cli import main
+
+    (tmp_path / "bad.csv").write_text("x_m,z_mm\n0,0\n1,oops\n")
+    text = quick.read_text().replace('spectrum = "tbt3352_vertical"', 'spectrum = "none"\nprofile_csv = "bad.csv"')
+    (tmp_path / "p.toml").write_text(text)
+    r = CliRunner().invoke(main, ["excitation", str(tmp_path / "p.toml"), "-o", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "bad.csv" in r.output and "line 3" in r.output
