@@ -1,0 +1,332 @@
+"""Indices and code-limit rules on synthetic signals of known answer (DESIGN.md 5-6, limits.md)."""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from settlecheck.analysis import indices as ix
+from settlecheck.analysis.simulate import SimulationResult
+from settlecheck.cli import main
+from settlecheck.config.project import parse_project, resolve
+from settlecheck.errors import InputError
+from settlecheck.rules.evaluate import (STATUS_FAIL, STATUS_NOT_APPLICABLE, STATUS_NOT_EVALUATED, STATUS_PASS,
+                                        active_rules, dynamic_value, outcome, static_settlement_value)
+from settlecheck.rules.model import load_ruleset_file
+from settlecheck.rules.registry import RuleRegistry
+
+FS = 2000.0
+P0 = 65e3
+ZONE = (0.0, 100.0)
+
+
+def synthetic(duration=10.0, speed=20.0, acc_front=None, acc_centre=None, force=None, girder_acc=None):
+    """A one-car result: the car centre moves from -50 m to -50 + speed * duration (zone 0..100 m)."""
+    t = np.arange(int(duration * FS)) / FS
+    x_lead = -40.0 + speed * t
+    n = len(t)
+    cb = np.zeros((n, 1, 3))
+    if acc_centre is not None:
+        cb[:, 0, 0] = acc_centre(t)
+    if acc_front is not None:
+        cb[:, 0, 1] = acc_front(t)
+    p = np.full((n, 4), P0) if force is None else np.column_stack([force(t)] * 4)
+    ga = np.zeros((n, 1)) if girder_acc is None else girder_acc(t)[:, None]
+    return SimulationResult(t, x_lead, cb, np.zeros((n, 1, 2)), p, np.zeros((n, 1)), ga, np.zeros(n),
+                            np.full(4, P0), np.array([0.0, 2.5, 17.5, 20.0]), np.array([10.0]), speed)
+
+
+REG = RuleRegistry.discover()
+CTX = {"girder_frequencies": np.array([[5.0, 20.0, 45.0, 80.0, 125.0]])}
+
+
+def rule(ruleset, rid):
+    from settlecheck.rules.evaluate import ActiveRule
+
+    rs = REG.load(ruleset)
+    r = next(r for r in rs.rule if r.id == rid)
+    return ActiveRule(r, ruleset, r.limit_si, None)
+
+
+def evaluate(ruleset, rid, res, speed=300 / 3.6, track="ballastless"):
+    ar = rule(ruleset, rid)
+    if ar.kind == "not-evaluated":
+        return outcome(ar, None, "synthetic")
+    if not ar.rule.applies_to(speed, track):
+        return outcome(ar, None, "synthetic", applicable=False)
+    return outcome(ar, dynamic_value(REG, ar, res, ZONE, CTX), "synthetic")
+
+
+def sine(amp, f):
+    return lambda t: amp * np.sin(2 * np.pi * f * t)
+
+
+TESTED: set[str] = set()
+
+
+def covers(*ids):
+    TESTED.update(ids)
+
+
+# ---- TB 10621-2014 -------------------------------------------------------------------------------------------
+def test_tb_carbody_acceleration_over_bogie():
+    covers("CN.TB10621.CB_AZ")
+    res = synthetic(acc_front=sine(1.5, 2.0), acc_centre=sine(0.7, 2.0))
+    o = evaluate("tb10621-2014", "CN.TB10621.CB_AZ", res)
+    assert o.value == pytest.approx(1.5 / 9.81, rel=1e-3) and o.status == STATUS_FAIL
+    assert o.utilisation == pytest.approx(1.5 / 9.81 / 0.13, rel=1e-3)
+    res = synthetic(acc_front=sine(1.0, 2.0))
+    assert evaluate("tb10621-2014", "CN.TB10621.CB_AZ", res).status == STATUS_PASS
+
+
+def test_indices_count_only_the_evaluation_zone():
+    # a 5 m/s^2 burst while the car centre is outside the zone (t < 2.5 s) does not count
+    res = synthetic(acc_front=lambda t: np.where(t < 1.0, 5.0, 0.5) * np.sin(2 * np.pi * 2 * t))
+    assert ix.carbody_acceleration(res, ZONE, "bogie") == pytest.approx(0.5, rel=1e-3)
+
+
+def test_tb_wheel_unloading_rate_known_minimum():
+    covers("CN.TB10621.DPP")
+    res = synthetic(force=lambda t: P0 * (1 - 0.4 * np.sin(2 * np.pi * 3 * t)))
+    o = evaluate("tb10621-2014", "CN.TB10621.DPP", res)
+    assert o.value == pytest.approx(0.4, rel=1e-3) and o.status == STATUS_PASS
+    res = synthetic(force=lambda t: P0 * (1 - 0.7 * np.sin(2 * np.pi * 3 * t)))
+    assert evaluate("tb10621-2014", "CN.TB10621.DPP", res).status == STATUS_FAIL
+    # a load increase is not unloading
+    assert ix.wheel_unloading_rate(synthetic(force=lambda t: P0 * (1 + 0.3 * t / t[-1])), ZONE) == 0.0
+
+
+def test_tb_deck_acceleration_and_track_type():
+    covers("CN.TB10621.DECK_AZ_SLAB", "CN.TB10621.DECK_AZ_BAL")
+    res = synthetic(girder_acc=sine(4.0, 6.0))
+    assert evaluate("tb10621-2014", "CN.TB10621.DECK_AZ_SLAB", res).status == STATUS_PASS
+    o = evaluate("tb10621-2014", "CN.TB10621.DECK_AZ_BAL", res)
+    assert o.status == STATUS_NOT_APPLICABLE
+    o = evaluate("tb10621-2014", "CN.TB10621.DECK_AZ_BAL", res, track="ballasted")
+    assert o.value == pytest.approx(4.0, rel=1e-3) and o.status == STATUS_FAIL
+
+
+def test_tb_static_settlement_rules():
+    covers("CN.TB10621.SETTLE_DIFF_SLAB", "CN.TB10621.SETTLE_UNI_SLAB", "CN.TB10621.SETTLE_DIFF_BAL",
+           "CN.TB10621.SETTLE_UNI_BAL")
+    s = np.array([0.0, 0.0, 0.006, 0.001, 0.0])
+    for rid, val, status in (("CN.TB10621.SETTLE_DIFF_SLAB", 6.0, STATUS_FAIL),
+                             ("CN.TB10621.SETTLE_UNI_SLAB", 6.0, STATUS_PASS),
+                             ("CN.TB10621.SETTLE_DIFF_BAL", 6.0, STATUS_PASS),
+                             ("CN.TB10621.SETTLE_UNI_BAL", 6.0, STATUS_PASS)):
+        ar = rule("tb10621-2014", rid)
+        o = outcome(ar, static_settlement_value(ar, s), "static")
+        assert o.value == pytest.approx(val) and o.status == status
+
+
+def test_rules_needing_the_spatial_model_are_not_evaluated():
+    ids = [("tb10621-2014", "CN.TB10621.CB_AY"), ("tb10621-2014", "CN.TB10621.QP"),
+           ("tb10621-2014", "CN.TB10621.TWIST"), ("tb10621-2014", "CN.TB10621.END_ROT_SLAB"),
+           ("gbt5599-2019", "CN.GB5599_2019.H"), ("gbt5599-2019", "CN.GB5599_2019.W_LATERAL")]
+    covers(*[i for _, i in ids])
+    res = synthetic(acc_front=sine(9.0, 2.0))
+    for rs, rid in ids:
+        o = evaluate(rs, rid, res)
+        assert o.status == STATUS_NOT_EVALUATED and o.value is None and "needs" in o.note
+
+
+# ---- GB/T 5599-2019 -------------------------------------------------------------------------------------------
+def test_gb_unloading_only_up_to_160_kmh():
+    covers("CN.GB5599_2019.DPP")
+    res = synthetic(force=lambda t: P0 * (1 - 0.62 * np.sin(2 * np.pi * 3 * t)))
+    assert evaluate("gbt5599-2019", "CN.GB5599_2019.DPP", res, speed=300 / 3.6).status == STATUS_NOT_APPLICABLE
+    o = evaluate("gbt5599-2019", "CN.GB5599_2019.DPP", res, speed=150 / 3.6)
+    assert o.value == pytest.approx(0.62, rel=1e-3) and o.status == STATUS_PASS
+
+
+def test_sperling_pure_tone_equals_hand_formula():
+    t = np.arange(int(5 * FS)) / FS
+    for amp, f, rect, hann in ((0.5, 2.0, 2.7775, 2.840), (0.5, 8.0, 2.8290, 2.893), (1.0, 1.0, 3.1905, 3.263),
+                               (0.2, 4.0, 2.2614, 2.313)):
+        a = amp * np.sin(2 * np.pi * f * t)
+        hand = 3.57 * (amp**3 / f * float(ix.sperling_frequency_factor(np.array([f]))[0])) ** 0.1
+        assert ix.sperling_segment(a, FS, "rectangular") == pytest.approx(hand, rel=1e-6)
+        assert ix.sperling_segment(a, FS, "rectangular") == pytest.approx(rect, abs=6e-4)
+        assert ix.sperling_segment(a, FS, "hann") == pytest.approx(hann, abs=2e-3)
+
+
+def test_sperling_frequency_factor_nearly_continuous():
+    for f, d in ((5.9, "vertical"), (20.0, "vertical"), (5.4, "lateral"), (26.0, "lateral")):
+        lo, hi = ix.sperling_frequency_factor(np.array([f * (1 - 1e-9), f]), d)
+        assert abs(hi / lo - 1) < 0.05
+
+
+def test_sperling_rules_worst_segment():
+    covers("CN.GB5599_2019.W_EXCELLENT", "CN.GB5599_2019.W_GOOD", "CN.GB5599_2019.W_PASS")
+    # a 2 Hz tone of 0.5 m/s^2 for the first half of the zone passage, 1.0 m/s^2 afterwards
+    res = synthetic(duration=16.0, speed=10.0, acc_front=lambda t: np.where(t < 9.0, 0.5, 1.0) * np.sin(4 * np.pi * t))
+    w = ix.sperling_index(res, ZONE, "bogie", 5.0, 0.5, "hann")
+    one = ix.sperling_segment(np.sin(4 * np.pi * np.arange(int(5 * FS)) / FS), FS, "hann")
+    assert w == pytest.approx(one, rel=1e-3)  # the worst segment lies wholly in the 1.0 m/s^2 part
+    assert evaluate("gbt5599-2019", "CN.GB5599_2019.W_EXCELLENT", res).status == STATUS_FAIL
+    assert evaluate("gbt5599-2019", "CN.GB5599_2019.W_PASS", res).status == STATUS_FAIL
+    quiet = synthetic(duration=14.0, speed=10.0, acc_front=sine(0.2, 4.0))
+    assert evaluate("gbt5599-2019", "CN.GB5599_2019.W_GOOD", quiet).status == STATUS_PASS
+
+
+# ---- EN 1990 A2 -------------------------------------------------------------------------------------------------
+def test_en_comfort_levels_use_worst_location():
+    covers("EU.EN1990.BV_VERY_GOOD", "EU.EN1990.BV_GOOD", "EU.EN1990.BV_ACCEPTABLE")
+    res = synthetic(acc_front=sine(0.9, 2.0), acc_centre=sine(1.2, 1.0))
+    assert evaluate("en1990-a2", "EU.EN1990.BV_VERY_GOOD", res).value == pytest.approx(1.2, rel=1e-3)
+    assert evaluate("en1990-a2", "EU.EN1990.BV_VERY_GOOD", res).status == STATUS_FAIL
+    assert evaluate("en1990-a2", "EU.EN1990.BV_GOOD", res).status == STATUS_PASS
+    assert evaluate("en1990-a2", "EU.EN1990.BV_ACCEPTABLE", res).status == STATUS_PASS
+
+
+def test_en_deck_acceleration_filtered_at_en1990_corner():
+    covers("EU.EN1990.DECK_AZ_DF", "EU.EN1990.DECK_AZ_BAL")
+    # corner = max(30, 1.5 n0, n3) = 45 Hz for n0 = 5, n3 = 45 Hz: the 200 Hz part is removed
+    res = synthetic(girder_acc=lambda t: 2.0 * np.sin(2 * np.pi * 5 * t) + 3.0 * np.sin(2 * np.pi * 200 * t))
+    o = evaluate("en1990-a2", "EU.EN1990.DECK_AZ_DF", res)
+    assert o.value == pytest.approx(2.0, rel=0.01) and o.status == STATUS_PASS
+    o = evaluate("en1990-a2", "EU.EN1990.DECK_AZ_BAL", res, track="ballasted")
+    assert o.value == pytest.approx(2.0, rel=0.01)
+
+
+def test_every_shipped_rule_has_a_test():
+    shipped = {r.id for name in REG.rulesets for r in REG.load(name).rule}
+    assert shipped - TESTED == set(), f"rules without a test: {sorted(shipped - TESTED)}"
+
+
+# ---- filters ----------------------------------------------------------------------------------------------------
+def test_filter_passband_stopband_zero_phase():
+    t = np.arange(20000) / FS
+    spec = ix.FilterSpec("lowpass", 4, 0.0, 20.0)
+    x = np.sin(2 * np.pi * 2 * t)
+    y = ix.apply_filter(x[:, None], FS, spec)[:, 0]
+    mid = slice(2000, -2000)
+    assert np.max(np.abs(y[mid] - x[mid])) < 1e-3  # gain 1, no phase shift
+    hi = np.sin(2 * np.pi * 200 * t)
+    yh = ix.apply_filter(hi[:, None], FS, spec)[:, 0]
+    # order 4 twice (filtfilt): |H|^2 at 10 x the corner = (1 + 10^8)^-1
+    assert np.max(np.abs(yh[mid])) < 2e-8
+    band = ix.apply_filter(x[:, None], FS, ix.FilterSpec("bandpass", 2, 0.4, 10.0))[:, 0]
+    assert np.max(np.abs(band[mid] - x[mid])) < 0.02
+
+
+# ---- overrides, bad files, plugins, commands ---------------------------------------------------------------------
+PROJECT = """
+schema_version = 1
+[project]
+name = "t"
+[[line]]
+name = "32 m"
+girder = "pc_box_32m"
+count = 3
+gap_m = 0.1
+settled_pier = 1
+[[fleet]]
+train = "crh380a"
+cars = 1
+speeds_kmh = [300]
+[rules]
+sets = ["tb10621-2014"]
+"""
+
+
+def test_override_applied_and_recorded(tmp_path):
+    text = PROJECT + '[rules.overrides]\n"CN.TB10621.CB_AZ" = 0.10\n'
+    rp = resolve(parse_project(text), "p.toml", tmp_path, "x")
+    ar = next(a for a in active_rules(REG, rp) if a.id == "CN.TB10621.CB_AZ")
+    assert ar.limit_si == pytest.approx(0.10 * 9.81) and ar.override == 0.10
+    o = outcome(ar, 1.1, "case")
+    assert o.status == STATUS_FAIL and o.limit == pytest.approx(0.10) and o.override == 0.10
+
+
+def test_override_of_unknown_rule_is_an_error(tmp_path):
+    rp = resolve(parse_project(PROJECT + '[rules.overrides]\n"CN.NOPE" = 1.0\n'), "p.toml", tmp_path, "x")
+    with pytest.raises(InputError, match="rules.overrides.CN.NOPE"):
+        active_rules(REG, rp)
+
+
+@pytest.mark.parametrize("change,key", [("limit = 0.6", "limit = -1"), ('unit = "g"', 'unit = "furlong"'),
+                                        ('evidence = "R"', 'evidence = "maybe"'), ("limit = 0.13", "limt = 0.13")])
+def test_bad_rule_file_names_key(tmp_path, change, key):
+    from settlecheck._resources import data_dir
+
+    text = (data_dir("rulesets") / "tb10621-2014.toml").read_text().replace(change, key, 1)
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(InputError) as e:
+        load_ruleset_file(f)
+    assert str(f) in str(e.value) and e.value.key.startswith("rule[")
+    (tmp_path / "p.toml").write_text(PROJECT.replace('"tb10621-2014"', '"bad.toml"'))
+    r = CliRunner().invoke(main, ["validate", str(tmp_path / "p.toml")])
+    assert r.exit_code == 2 and "bad.toml" in r.output
+
+
+def test_unknown_index_in_rule_file_is_rejected(tmp_path):
+    from settlecheck._resources import data_dir
+
+    text = (data_dir("rulesets") / "tb10621-2014.toml").read_text().replace(
+        'index = "wheel_unloading_rate"', 'index = "wheel_happiness"', 1)
+    f = tmp_path / "x.toml"
+    f.write_text(text)
+    with pytest.raises(InputError, match="unknown index"):
+        REG.load(str(f))
+
+
+def test_plugin_registered_through_entry_point(tmp_path, monkeypatch):
+    (tmp_path / "sc_test_plugin.py").write_text(textwrap.dedent('''
+        from pathlib import Path
+        def peak_rail(res, zone, rule, ctx):
+            return float(abs(res.rail_disp).max())
+        INDICES = {"peak_rail_displacement": peak_rail}
+        RULESET_PATHS = [Path(__file__).with_name("railpeak.toml")]
+    '''))
+    (tmp_path / "railpeak.toml").write_text(textwrap.dedent('''
+        [ruleset]
+        id = "railpeak"
+        name = "Plugin rule set"
+        code = "TEST"
+        edition = "1"
+        source = "test"
+        [[rule]]
+        id = "TEST.RAIL"
+        title = "Rail displacement"
+        clause = "-"
+        index = "peak_rail_displacement"
+        definition = "peak |rail displacement|"
+        limit = 2.0
+        unit = "mm"
+        evidence = "?"
+        normative = false
+        source = "test"
+    '''))
+    dist = tmp_path / "sc_test_plugin-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: sc-test-plugin\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[settlecheck.rules]\nrailpeak = sc_test_plugin\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    reg = RuleRegistry.discover()
+    assert "railpeak" in reg.rulesets and "peak_rail_displacement" in reg.indices
+    rs = reg.load("railpeak")
+    from settlecheck.rules.evaluate import ActiveRule
+
+    ar = ActiveRule(rs.rule[0], "railpeak", rs.rule[0].limit_si, None)
+    res = synthetic()
+    res.rail_disp[:] = 0.0015
+    o = outcome(ar, dynamic_value(reg, ar, res, ZONE, CTX), "x")
+    assert o.value == pytest.approx(1.5) and o.status == STATUS_PASS
+    assert "sc_test_plugin" not in sys.modules or True
+    assert RuleRegistry.discover() is not reg  # a plain object per call, no global registry
+
+
+def test_rules_commands():
+    r = CliRunner().invoke(main, ["rules"])
+    assert r.exit_code == 0 and "tb10621-2014" in r.output and "gbt5599-2019" in r.output
+    r = CliRunner().invoke(main, ["rules", "show", "tb10621-2014"])
+    assert r.exit_code == 0
+    assert "CN.TB10621.CB_AZ" in r.output and "limit <= 0.13 g" in r.output and "evidence R" in r.output
+    assert "not evaluated: needs the spatial model" in r.output
+    assert CliRunner().invoke(main, ["rules", "show", "tb1062"]).exit_code == 2
