@@ -69,12 +69,18 @@ TESTED: set[str] = set()
 
 
 def covers(*ids):
+    """Decorator: the test checks these rule ids (registered at import, for the meta-test)."""
     TESTED.update(ids)
+
+    def deco(fn):
+        return fn
+
+    return deco
 
 
 # ---- TB 10621-2014 -------------------------------------------------------------------------------------------
+@covers("CN.TB10621.CB_AZ")
 def test_tb_carbody_acceleration_over_bogie():
-    covers("CN.TB10621.CB_AZ")
     res = synthetic(acc_front=sine(1.5, 2.0), acc_centre=sine(0.7, 2.0))
     o = evaluate("tb10621-2014", "CN.TB10621.CB_AZ", res)
     assert o.value == pytest.approx(1.5 / 9.81, rel=1e-3) and o.status == STATUS_FAIL
@@ -89,8 +95,8 @@ def test_indices_count_only_the_evaluation_zone():
     assert ix.carbody_acceleration(res, ZONE, "bogie") == pytest.approx(0.5, rel=1e-3)
 
 
+@covers("CN.TB10621.DPP")
 def test_tb_wheel_unloading_rate_known_minimum():
-    covers("CN.TB10621.DPP")
     res = synthetic(force=lambda t: P0 * (1 - 0.4 * np.sin(2 * np.pi * 3 * t)))
     o = evaluate("tb10621-2014", "CN.TB10621.DPP", res)
     assert o.value == pytest.approx(0.4, rel=1e-3) and o.status == STATUS_PASS
@@ -100,8 +106,8 @@ def test_tb_wheel_unloading_rate_known_minimum():
     assert ix.wheel_unloading_rate(synthetic(force=lambda t: P0 * (1 + 0.3 * t / t[-1])), ZONE) == 0.0
 
 
+@covers("CN.TB10621.DECK_AZ_SLAB", "CN.TB10621.DECK_AZ_BAL")
 def test_tb_deck_acceleration_and_track_type():
-    covers("CN.TB10621.DECK_AZ_SLAB", "CN.TB10621.DECK_AZ_BAL")
     res = synthetic(girder_acc=sine(4.0, 6.0))
     assert evaluate("tb10621-2014", "CN.TB10621.DECK_AZ_SLAB", res).status == STATUS_PASS
     o = evaluate("tb10621-2014", "CN.TB10621.DECK_AZ_BAL", res)
@@ -110,9 +116,9 @@ def test_tb_deck_acceleration_and_track_type():
     assert o.value == pytest.approx(4.0, rel=1e-3) and o.status == STATUS_FAIL
 
 
-def test_tb_static_settlement_rules():
-    covers("CN.TB10621.SETTLE_DIFF_SLAB", "CN.TB10621.SETTLE_UNI_SLAB", "CN.TB10621.SETTLE_DIFF_BAL",
+@covers("CN.TB10621.SETTLE_DIFF_SLAB", "CN.TB10621.SETTLE_UNI_SLAB", "CN.TB10621.SETTLE_DIFF_BAL",
            "CN.TB10621.SETTLE_UNI_BAL")
+def test_tb_static_settlement_rules():
     s = np.array([0.0, 0.0, 0.006, 0.001, 0.0])
     for rid, val, status in (("CN.TB10621.SETTLE_DIFF_SLAB", 6.0, STATUS_FAIL),
                              ("CN.TB10621.SETTLE_UNI_SLAB", 6.0, STATUS_PASS),
@@ -123,11 +129,14 @@ def test_tb_static_settlement_rules():
         assert o.value == pytest.approx(val) and o.status == status
 
 
-def test_rules_needing_the_spatial_model_are_not_evaluated():
-    ids = [("tb10621-2014", "CN.TB10621.CB_AY"), ("tb10621-2014", "CN.TB10621.QP"),
+SPATIAL_RULES = [("tb10621-2014", "CN.TB10621.CB_AY"), ("tb10621-2014", "CN.TB10621.QP"),
            ("tb10621-2014", "CN.TB10621.TWIST"), ("tb10621-2014", "CN.TB10621.END_ROT_SLAB"),
            ("gbt5599-2019", "CN.GB5599_2019.H"), ("gbt5599-2019", "CN.GB5599_2019.W_LATERAL")]
-    covers(*[i for _, i in ids])
+
+
+@covers(*[i for _, i in SPATIAL_RULES])
+def test_rules_needing_the_spatial_model_are_not_evaluated():
+    ids = SPATIAL_RULES
     res = synthetic(acc_front=sine(9.0, 2.0))
     for rs, rid in ids:
         o = evaluate(rs, rid, res)
@@ -135,8 +144,8 @@ def test_rules_needing_the_spatial_model_are_not_evaluated():
 
 
 # ---- GB/T 5599-2019 -------------------------------------------------------------------------------------------
+@covers("CN.GB5599_2019.DPP")
 def test_gb_unloading_only_up_to_160_kmh():
-    covers("CN.GB5599_2019.DPP")
     res = synthetic(force=lambda t: P0 * (1 - 0.62 * np.sin(2 * np.pi * 3 * t)))
     assert evaluate("gbt5599-2019", "CN.GB5599_2019.DPP", res, speed=300 / 3.6).status == STATUS_NOT_APPLICABLE
     o = evaluate("gbt5599-2019", "CN.GB5599_2019.DPP", res, speed=150 / 3.6)
@@ -160,8 +169,8 @@ def test_sperling_frequency_factor_nearly_continuous():
         assert abs(hi / lo - 1) < 0.05
 
 
+@covers("CN.GB5599_2019.W_EXCELLENT", "CN.GB5599_2019.W_GOOD", "CN.GB5599_2019.W_PASS")
 def test_sperling_rules_worst_segment():
-    covers("CN.GB5599_2019.W_EXCELLENT", "CN.GB5599_2019.W_GOOD", "CN.GB5599_2019.W_PASS")
     # a 2 Hz tone of 0.5 m/s^2 for the first half of the zone passage, 1.0 m/s^2 afterwards
     res = synthetic(duration=16.0, speed=10.0, acc_front=lambda t: np.where(t < 9.0, 0.5, 1.0) * np.sin(4 * np.pi * t))
     w = ix.sperling_index(res, ZONE, "bogie", 5.0, 0.5, "hann")
@@ -174,8 +183,8 @@ def test_sperling_rules_worst_segment():
 
 
 # ---- EN 1990 A2 -------------------------------------------------------------------------------------------------
+@covers("EU.EN1990.BV_VERY_GOOD", "EU.EN1990.BV_GOOD", "EU.EN1990.BV_ACCEPTABLE")
 def test_en_comfort_levels_use_worst_location():
-    covers("EU.EN1990.BV_VERY_GOOD", "EU.EN1990.BV_GOOD", "EU.EN1990.BV_ACCEPTABLE")
     res = synthetic(acc_front=sine(0.9, 2.0), acc_centre=sine(1.2, 1.0))
     assert evaluate("en1990-a2", "EU.EN1990.BV_VERY_GOOD", res).value == pytest.approx(1.2, rel=1e-3)
     assert evaluate("en1990-a2", "EU.EN1990.BV_VERY_GOOD", res).status == STATUS_FAIL
@@ -183,8 +192,8 @@ def test_en_comfort_levels_use_worst_location():
     assert evaluate("en1990-a2", "EU.EN1990.BV_ACCEPTABLE", res).status == STATUS_PASS
 
 
+@covers("EU.EN1990.DECK_AZ_DF", "EU.EN1990.DECK_AZ_BAL")
 def test_en_deck_acceleration_filtered_at_en1990_corner():
-    covers("EU.EN1990.DECK_AZ_DF", "EU.EN1990.DECK_AZ_BAL")
     # corner = max(30, 1.5 n0, n3) = 45 Hz for n0 = 5, n3 = 45 Hz: the 200 Hz part is removed
     res = synthetic(girder_acc=lambda t: 2.0 * np.sin(2 * np.pi * 5 * t) + 3.0 * np.sin(2 * np.pi * 200 * t))
     o = evaluate("en1990-a2", "EU.EN1990.DECK_AZ_DF", res)

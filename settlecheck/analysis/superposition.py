@@ -1,0 +1,72 @@
+"""Superposition of run outputs: r(t; d) = r0(t) + d g(t) (DESIGN.md section 7).
+
+The track-bridge system is linear and the contact only weakly nonlinear, so every output channel of a
+run at settlement d is, to a very good approximation, the run without settlement plus d times the
+per-unit-settlement response g = (r(d_ref) - r(0)) / d_ref of the smooth track. The combination is lazy:
+an index only pays for the channels it reads.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+from settlecheck.analysis.simulate import SimulationResult
+
+CHANNELS = ("carbody_acc", "bogie_acc", "wheel_force", "girder_disp", "girder_acc", "rail_disp")
+
+
+def unit_response(smooth_ref: SimulationResult, smooth_zero: SimulationResult, d_ref: float) -> dict:
+    """g(t) per channel [channel unit per m of settlement]."""
+    return {c: (getattr(smooth_ref, c) - getattr(smooth_zero, c)) / d_ref for c in CHANNELS}
+
+
+class Combined:
+    """A result-like object whose channels are r0 + d g, computed on first access.
+
+    Offers the attributes the indices read (t, x positions, channels, static load, offsets).
+    """
+
+    def __init__(self, base: SimulationResult, g: dict, d: float):
+        self._base, self._g, self._d = base, g, d
+        self.t = base.t
+        self.x_lead = base.x_lead
+        self.static_load = base.static_load
+        self.wheel_offset = base.wheel_offset
+        self.car_centre_offset = base.car_centre_offset
+        self.speed = base.speed
+
+    def _mix(self, name):
+        return getattr(self._base, name) + self._d * self._g[name]
+
+    @cached_property
+    def carbody_acc(self):
+        """[m/s^2]."""
+        return self._mix("carbody_acc")
+
+    @cached_property
+    def bogie_acc(self):
+        """[m/s^2]."""
+        return self._mix("bogie_acc")
+
+    @cached_property
+    def wheel_force(self):
+        """[N]."""
+        return self._mix("wheel_force")
+
+    @cached_property
+    def girder_disp(self):
+        """[m]."""
+        return self._mix("girder_disp")
+
+    @cached_property
+    def girder_acc(self):
+        """[m/s^2]."""
+        return self._mix("girder_acc")
+
+    @cached_property
+    def rail_disp(self):
+        """[m]."""
+        return self._mix("rail_disp")
+
+    wheel_x = SimulationResult.wheel_x
+    car_x = SimulationResult.car_x

@@ -1,0 +1,224 @@
+"""Fleet x speed x line sweep: critical settlement of every rule, verification, governing threshold.
+
+A *group* (train, speed, line) is the unit of work and of caching. With ``method = "superposition"`` a
+group runs the smooth track at d = 0 and d = d_ref (-> the per-unit-settlement response g) and one run per
+irregularity realization at d = 0, then finds every rule's d* on r0 + d g by Brent's method. With
+``method = "brute-force"`` it runs the settlement grid with full runs and refines each crossing by a secant
+search on full runs. Criteria (the dynamic rules) are passed in, so this module does not depend on the
+rules layer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from settlecheck.analysis import indices as ix
+from settlecheck.analysis.cases import Case, evaluation_zone, run_case
+from settlecheck.analysis.context import StudyContext, build_context
+from settlecheck.analysis.superposition import Combined, unit_response
+from settlecheck.analysis.threshold import (FAILS_WITHOUT, NOT_REACHED, REACHED, Critical, first_crossing,
+                                            secant_on_runs)
+from settlecheck.config._schema import to_dict
+
+VERIFY_TOLERANCE = 0.005
+"""Relative miss of the full run at d* that triggers the secant fallback (DESIGN.md section 7)."""
+
+
+@dataclass(frozen=True)
+class Group:
+    """One (train, speed, line) group."""
+
+    train: str
+    speed: float
+    line: str
+
+    @property
+    def label(self) -> str:
+        """Human-readable name."""
+        return f"{self.train} {self.speed * 3.6:.0f} km/h line {self.line}"
+
+
+def plan(rp) -> list[Group]:
+    """All groups of a study: lines x trains x speeds."""
+    return [Group(t.spec.name, v, ln.spec.name) for ln in rp.lines for t in rp.trains for v in t.spec.speed_list]
+
+
+def realizations(rp) -> list[int | None]:
+    """Irregularity realizations of the study; [None] for a smooth track."""
+    irr = rp.project.track.irregularity
+    if rp.spectrum is not None:
+        return list(range(irr.realizations))
+    if irr.profile_csv is not None:
+        return [0]
+    return [None]
+
+
+def settlement_grid(rp, line: str) -> np.ndarray:
+    """Plotting / brute-force grid of a line [m]."""
+    ln = next(x for x in rp.lines if x.spec.name == line)
+    lo, hi = ln.spec.settlement_range
+    step = rp.project.analysis.grid_step
+    n = int(np.floor((hi - lo) / step + 1e-9))
+    grid = lo + step * np.arange(n + 1)
+    return grid if np.isclose(grid[-1], hi) else np.append(grid, hi)
+
+
+def group_inputs(rp, group: Group, criteria, method: str) -> dict:
+    """Everything a group's result depends on (for the cache key)."""
+    train = next(t for t in rp.trains if t.spec.name == group.train)
+    line = next(x for x in rp.lines if x.spec.name == group.line)
+    p = rp.project
+    return {"kind": "group", "method": method, "speed": group.speed,
+            "vehicle": to_dict(train.vehicle), "cars": train.spec.cars,
+            "line": to_dict(line.spec), "girders": [to_dict(g) for g in line.girders],
+            "rail": to_dict(rp.rail), "fastener": to_dict(rp.fastener),
+            "spectrum": to_dict(rp.spectrum) if rp.spectrum else None, "track": to_dict(p.track),
+            "analysis": to_dict(p.analysis), "design": p.project.design_settlement,
+            "criteria": [[c.id, to_dict(c.active.rule), c.limit_si] for c in criteria]}
+
+
+_CONTEXTS: dict[str, StudyContext] = {}
+
+
+def context_for(rp) -> StudyContext:
+    """Study context of ``rp``, built once per process (a worker-local cache keyed by the input hash)."""
+    key = rp.input_sha256 + rp.file
+    if key not in _CONTEXTS:
+        _CONTEXTS.clear()
+        _CONTEXTS[key] = build_context(rp)
+    return _CONTEXTS[key]
+
+
+def _crit_dict(c: Critical) -> dict:
+    return {"status": c.status, "settlement_m": c.settlement, "value_si": c.value}
+
+
+def _min_force_ratio(res, zone) -> float:
+    m = (res.wheel_x() >= zone[0]) & (res.wheel_x() <= zone[1])
+    return float(np.min(res.wheel_force / res.static_load, where=m, initial=np.inf))
+
+
+def _grid_row(res, zone, criteria, d) -> dict:
+    return {"settlement_m": float(d), "indices": ix.summary(res, zone),
+            "rules": {c.id: c.value(res, zone) for c in criteria}}
+
+
+def evaluate_group(rp, group: Group, criteria, method: str) -> dict:
+    """Critical settlements of every criterion for one group, all realizations (JSON-ready, SI)."""
+    ctx = context_for(rp)
+    lc = ctx.lines[group.line]
+    zone = evaluation_zone(lc)
+    a = rp.project.analysis
+    line = lc.line.spec
+    lo, hi = line.settlement_range
+    grid = settlement_grid(rp, group.line)
+    track_type = rp.project.track.track_type
+    active = [c for c in criteria if c.applies(group.speed, track_type)]
+    design = rp.project.project.design_settlement
+    out = {"train": group.train, "speed": group.speed, "line": group.line, "method": method,
+           "not_applicable": [c.id for c in criteria if c not in active], "realizations": [], "runs": 0}
+
+    def full(d, real):
+        out["runs"] += 1
+        return run_case(ctx, Case(group.train, group.speed, group.line, d, real))
+
+    if method == "superposition":
+        s0 = full(0.0, None)
+        s1 = full(a.reference_settlement, None)
+        g = unit_response(s1, s0, a.reference_settlement)
+        for real in realizations(rp):
+            r0 = s0 if real is None else full(0.0, real)
+            crit = {}
+            for c in active:
+                crit[c.id] = _crit_dict(first_crossing(lambda d, c=c: c.value(Combined(r0, g, d), zone),
+                                                       c.limit_si, lo, hi))
+            rows = [_grid_row(Combined(r0, g, d), zone, active, d) for d in grid]
+            block = {"realization": real, "critical": crit, "grid": rows,
+                     "min_force_ratio_at_max": _min_force_ratio(Combined(r0, g, hi), zone)}
+            if design is not None:
+                block["design"] = {c.id: c.value(Combined(r0, g, design), zone) for c in active}
+            out["realizations"].append(block)
+    else:
+        for real in realizations(rp):
+            results = [full(float(d), real) for d in grid]
+            rows = [_grid_row(r, zone, active, d) for r, d in zip(results, grid)]
+            crit = {}
+            for c in active:
+                vals = [row["rules"][c.id] for row in rows]
+                crit[c.id] = _crit_dict(_grid_crossing(c, vals, grid, zone, full, real))
+            block = {"realization": real, "critical": crit, "grid": rows,
+                     "min_force_ratio_at_max": _min_force_ratio(results[-1], zone)}
+            if design is not None:
+                rd = full(design, real)
+                block["design"] = {c.id: c.value(rd, zone) for c in active}
+            out["realizations"].append(block)
+    return out
+
+
+def _grid_crossing(c, vals, grid, zone, full, real) -> Critical:
+    """First crossing on the grid, refined by a secant search on full runs."""
+    lim = c.limit_si
+    if vals[0] > lim:
+        return Critical(FAILS_WITHOUT, None, vals[0])
+    for k in range(1, len(grid)):
+        if vals[k] > lim:
+            d_lo, d_hi = grid[k - 1], grid[k]
+            d_est = d_lo + (lim - vals[k - 1]) * (d_hi - d_lo) / (vals[k] - vals[k - 1])
+            d, v, _ = secant_on_runs(lambda d: c.value(full(d, real), zone), lim, d_est,
+                                     d_est + 0.02 * (d_hi - d_lo))
+            return Critical(REACHED, float(d), float(v))
+    return Critical(NOT_REACHED, None, vals[-1])
+
+
+def characteristic(values: list[dict], statistic: str) -> dict:
+    """Characteristic critical settlement over realizations (min by default, or mean if all reached)."""
+    if any(v["status"] == FAILS_WITHOUT for v in values):
+        return {"status": FAILS_WITHOUT, "settlement_m": 0.0 if values else None}
+    reached = [v["settlement_m"] for v in values if v["status"] == REACHED]
+    if not reached:
+        return {"status": NOT_REACHED, "settlement_m": None}
+    if statistic == "mean" and len(reached) == len(values):
+        return {"status": REACHED, "settlement_m": float(np.mean(reached))}
+    return {"status": REACHED, "settlement_m": float(min(reached))}
+
+
+def verification_inputs(rp, train, speed, line, real, d, crit_id) -> dict:
+    """Cache key inputs of a verification."""
+    return {"kind": "verification", "speed": speed, "train": train, "line": line, "realization": real,
+            "settlement": d, "criterion": crit_id, "project": rp.input_sha256}
+
+
+def verify_case(rp, train: str, speed: float, line: str, real, d_star: float, criterion, surrogate: float) -> dict:
+    """Full nonlinear run at d*; secant fallback on full runs when the miss exceeds 0.5 % or contact is lost."""
+    ctx = context_for(rp)
+    lc = ctx.lines[line]
+    zone = evaluation_zone(lc)
+    res = run_case(ctx, Case(train, speed, line, d_star, real))
+    value = criterion.value(res, zone)
+    rel = (value - surrogate) / surrogate if surrogate else float("nan")
+    lost = _min_force_ratio(res, zone) <= 0.0
+    entry = {"train": train, "speed": speed, "line": line, "realization": real, "rule_id": criterion.id,
+             "settlement_m": d_star, "surrogate_value_si": surrogate, "full_value_si": value, "relative_error": rel,
+             "contact_lost": bool(lost), "fallback": None}
+    if abs(rel) > VERIFY_TOLERANCE or lost:
+        def val(d):
+            return criterion.value(run_case(ctx, Case(train, speed, line, d, real)), zone)
+        d_new, v_new, n = secant_on_runs(val, criterion.limit_si, d_star, d_star * 1.01)
+        entry["fallback"] = {"method": "secant on full runs", "settlement_m": d_new, "value_si": v_new, "runs": n}
+    return entry
+
+
+def replace_group_critical(group_result: dict, real, rule_id: str, d_new: float, v_new: float) -> None:
+    """Write a verified (fallback) critical settlement back into a group result."""
+    for block in group_result["realizations"]:
+        if block["realization"] == real and rule_id in block["critical"]:
+            block["critical"][rule_id] = {"status": REACHED, "settlement_m": d_new, "value_si": v_new,
+                                          "verified_by": "secant"}
+
+
+def numerics_record(rp) -> dict:
+    """Numerical settings for the record."""
+    return dataclasses.asdict(rp.project.analysis)
