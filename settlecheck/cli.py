@@ -312,3 +312,185 @@ def bench(quick):
     from settlecheck.bench import run_benchmark
 
     run_benchmark(repeats=1 if quick else 3, echo=click.echo)
+
+
+def _study_options(f):
+    f = click.option("--jobs", type=int, default=None, help="worker processes (default: [compute] jobs, 0 = all cores)")(f)
+    f = click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")(f)
+    f = click.option("--no-cache", is_flag=True, help="recompute everything, do not read or write the cache")(f)
+    f = click.option("--method", type=click.Choice(["superposition", "brute-force"]), default=None,
+                     help="override [analysis] method")(f)
+    return f
+
+
+def _run_study(rp, jobs, scheduler, no_cache, method):
+    from settlecheck.study import run_study
+
+    if jobs is not None and jobs < 0:
+        from settlecheck.errors import InputError
+
+        raise InputError("<command line>", "--jobs", f"value {jobs} out of range; allowed: >= 0")
+    return run_study(rp, jobs=jobs, scheduler=scheduler, use_cache=not no_cache, method=method)
+
+
+def _write_results(study, out: Path, time_histories: bool = True) -> Path:
+    from settlecheck.study import governing_time_history
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.json"
+    path.write_text(json.dumps(study.results, indent=1), encoding="utf-8")
+    if time_histories:
+        for t in study.context.rp.trains:
+            case, res = governing_time_history(study, t.spec.name)
+            if res is None:
+                continue
+            tag = f"governing_{_slug(t.spec.name)}"
+            np.savez_compressed(out / f"{tag}.npz", t=res.t, x_lead=res.x_lead, carbody_acc=res.carbody_acc,
+                                wheel_force=res.wheel_force, girder_disp=res.girder_disp, girder_acc=res.girder_acc,
+                                rail_disp=res.rail_disp, static_load=res.static_load, case=case.label)
+    return path
+
+
+def _print_governing(res):
+    g = res["governing"]
+    if g["status"] == "reached":
+        click.echo(f"governing threshold: {g['critical_settlement_mm']:.2f} mm  ({g['train']}, "
+                   f"{g['speed_kmh']:g} km/h, girder {g['girder']}, {g['rule_id']}, realization {g['realization']})")
+    elif g["status"] == "not-reached":
+        click.echo("governing threshold: not reached within the settlement range (no rule fails)")
+    else:
+        click.echo(f"governing threshold: 0 mm - fails without settlement ({g['train']}, {g['speed_kmh']:g} km/h, "
+                   f"girder {g['girder']}, {g['rule_id']})")
+
+
+@main.command("run")
+@click.argument("project", type=click.Path())
+@click.option("-o", "--output", "outdir", type=click.Path(), default="out", show_default=True)
+@_study_options
+def run_cmd(project, outdir, jobs, scheduler, no_cache, method):
+    """Run the sweep: every critical settlement and the governing threshold -> results.json."""
+    rp = _load(project)
+    study = _run_study(rp, jobs, scheduler, no_cache, method)
+    path = _write_results(study, Path(outdir))
+    _print_governing(study.results)
+    _print_table(study.results)
+    click.echo(f"wrote {path}")
+
+
+def _print_table(res):
+    rows = [c for c in res["characteristic"]]
+    if not rows:
+        return
+    rules = sorted({c["rule_id"] for c in rows})
+    click.echo(f"critical settlement [mm] ({rows[0]['realization']}; '-' = not reached within the range):")
+    click.echo(f"{'train':>10s} {'girder':>7s} {'km/h':>6s} " + " ".join(f"{r[-14:]:>15s}" for r in rules))
+    keys = sorted({(c["train"], c["girder"], c["speed_kmh"]) for c in rows})
+    for k in keys:
+        vals = []
+        for r in rules:
+            c = next((c for c in rows if (c["train"], c["girder"], c["speed_kmh"]) == k and c["rule_id"] == r), None)
+            if c is None:
+                vals.append("n/a")
+            elif c["status"] == "reached":
+                vals.append(f"{c['critical_settlement_mm']:.2f}")
+            elif c["status"] == "not-reached":
+                vals.append("-")
+            else:
+                vals.append("fails at 0")
+        click.echo(f"{k[0]:>10s} {k[1]:>7s} {k[2]:6g} " + " ".join(f"{v:>15s}" for v in vals))
+
+
+@main.group("cache")
+def cache_group():
+    """Manage the result cache."""
+
+
+@cache_group.command("clear")
+@click.argument("project", type=click.Path())
+def cache_clear(project):
+    """Remove the cached results of a project."""
+    from settlecheck.analysis.cache import ResultCache
+    from settlecheck.study import cache_dir_of
+
+    rp = _load(project)
+    d = cache_dir_of(rp)
+    n = ResultCache(d).clear()
+    click.echo(f"removed {n} cached result(s) from {d}")
+
+
+@main.command()
+@click.argument("project", type=click.Path())
+@click.option("-o", "--output", "outdir", type=click.Path(), default="out", show_default=True)
+@click.option("--pdf/--no-pdf", default=None, help="write report.pdf (default: [report] pdf)")
+@_study_options
+def report(project, outdir, pdf, jobs, scheduler, no_cache, method):
+    """Run the study (or reuse the cache) and write report.html, report.pdf and results.json."""
+    from settlecheck.report.context import build_context as report_context
+    from settlecheck.report.render import render_html, write_pdf
+    from settlecheck.study import governing_time_history
+
+    rp = _load(project)
+    study = _run_study(rp, jobs, scheduler, no_cache, method)
+    out = Path(outdir)
+    _write_results(study, out)
+    g = study.results["governing"]
+    case, res = governing_time_history(study, g["train"]) if g["status"] == "reached" else (None, None)
+    want_pdf = rp.project.report.pdf if pdf is None else pdf
+    ctx = report_context(study, case, res)
+    html = render_html(ctx)
+    (out / "report.html").write_text(html, encoding="utf-8")
+    _print_governing(study.results)
+    click.echo(f"wrote {out / 'report.html'} and {out / 'results.json'}")
+    if want_pdf:
+        note = write_pdf(html, out / "report.pdf")
+        if note:
+            click.echo(note, err=True)
+            (out / "report.html").write_text(render_html({**ctx, "pdf_note": note}), encoding="utf-8")
+        else:
+            click.echo(f"wrote {out / 'report.pdf'}")
+
+
+@main.command()
+@click.argument("project", type=click.Path())
+@click.option("--junit", "junit_path", type=click.Path(), default=None, help="write JUnit XML here")
+@click.option("--json", "json_path", type=click.Path(), default=None, help="write results.json here")
+@_study_options
+def check(project, junit_path, json_path, jobs, scheduler, no_cache, method):
+    """CI gate: exit 0 if every rule passes at the design settlement (and the threshold meets the target),
+    1 if any fails, 2 for usage or project-file errors, 3 for internal or numerical errors."""
+    from settlecheck.errors import EXIT_PASS, EXIT_RULE_FAILS, InputError
+    from settlecheck.report.junit import junit_xml
+
+    rp = _load(project)
+    pj = rp.project.project
+    if pj.design_settlement is None and pj.target_threshold is None:
+        raise InputError(rp.file, "project.design_settlement_mm",
+                         "check needs project.design_settlement_mm or project.target_threshold_mm")
+    study = _run_study(rp, jobs, scheduler, no_cache, method)
+    res = study.results
+    dc = res["design_check"]
+    if json_path:
+        Path(json_path).write_text(json.dumps(res, indent=1), encoding="utf-8")
+    if junit_path:
+        Path(junit_path).write_text(junit_xml(res), encoding="utf-8")
+    click.echo(f"{res['project']['name']}")
+    _print_governing(res)
+    if dc["design_settlement_mm"] is not None:
+        click.echo(f"design settlement {dc['design_settlement_mm']:.2f} mm"
+                   + (f", margin factor lambda* = {dc['margin_factor']:.2f}" if dc["margin_factor"] else ""))
+        click.echo(f"{'train':>10s} {'km/h':>5s} {'girder':>7s} {'rule':>26s} {'value':>9s} {'limit':>9s} {'util':>6s}  status")
+        for o in dc["outcomes"]:
+            val = "" if o["value"] is None else f"{o['value']:9.4f}"
+            util = "" if o["utilisation"] is None else f"{o['utilisation']:6.3f}"
+            click.echo(f"{o['train']:>10s} {o['speed_kmh']:5g} {o['girder']:>7s} {o['rule_id']:>26s} {val:>9s} "
+                       f"{o['limit']:9.4g} {util:>6s}  {o['status'].upper()}")
+        for s in res["static_checks"]:
+            if "status" in s:
+                click.echo(f"{'static':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
+                           f"{s['limit']:9.4g} {s['utilisation']:6.3f}  {s['status'].upper()}")
+    if dc["target_threshold_mm"] is not None:
+        click.echo(f"target threshold {dc['target_threshold_mm']:.2f} mm: {'PASS' if dc['target_pass'] else 'FAIL'}")
+    if dc["not_evaluated"]:
+        click.echo(f"not evaluated (need the spatial model or a static ZK analysis): {', '.join(dc['not_evaluated'])}")
+    click.echo("RESULT: " + ("PASS" if dc["passed"] else "FAIL"))
+    sys.exit(EXIT_PASS if dc["passed"] else EXIT_RULE_FAILS)

@@ -1,0 +1,50 @@
+"""JUnit XML of a design check: one test case per train x speed x girder x rule (plus static checks)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+
+def junit_xml(results: dict) -> str:
+    """JUnit XML text of the design check in ``results``."""
+    dc = results["design_check"]
+    suite = ET.Element("testsuite", name=f"settlecheck: {results['project']['name']}")
+    n = fail = skip = 0
+    for o in dc["outcomes"]:
+        case = ET.SubElement(suite, "testcase", classname=f"{o['train']}.{o['girder']}.{o['speed_kmh']:g}kmh",
+                             name=o["rule_id"])
+        n += 1
+        if o["status"] == "fail":
+            fail += 1
+            ET.SubElement(case, "failure", message=f"{o['rule_id']}: value {o['value']:.4g} {o['unit']} > limit "
+                          f"{o['limit']:.4g} {o['unit']} (clause: {o['clause']})")
+        elif o["status"] != "pass":
+            skip += 1
+            ET.SubElement(case, "skipped", message=o["status"])
+    for s in results["static_checks"]:
+        if "status" not in s:
+            continue
+        case = ET.SubElement(suite, "testcase", classname=f"static.{s['girder']}", name=s["rule_id"])
+        n += 1
+        if s["status"] == "fail":
+            fail += 1
+            ET.SubElement(case, "failure", message=f"{s['rule_id']}: {s['value']:.4g} {s['unit']} > {s['limit']:.4g}")
+    if dc["target_threshold_mm"] is not None:
+        case = ET.SubElement(suite, "testcase", classname="threshold", name="governing threshold >= target")
+        n += 1
+        if not dc["target_pass"]:
+            fail += 1
+            gov = results["governing"]["critical_settlement_mm"]
+            ET.SubElement(case, "failure", message=f"governing threshold {gov:.2f} mm < target "
+                          f"{dc['target_threshold_mm']:.2f} mm ({results['governing']['rule_id']})")
+    for rid in dc["not_evaluated"]:
+        case = ET.SubElement(suite, "testcase", classname="not-evaluated", name=rid)
+        n += 1
+        skip += 1
+        ET.SubElement(case, "skipped", message="needs the spatial model or a static ZK analysis")
+    suite.set("tests", str(n))
+    suite.set("failures", str(fail))
+    suite.set("errors", "0")
+    suite.set("skipped", str(skip))
+    ET.indent(suite)
+    return ET.tostring(suite, encoding="unicode", xml_declaration=True)

@@ -1,0 +1,51 @@
+"""Render the report: one jinja2 render of ``templates/report.html`` (autoescape on), then the PDF of the
+same HTML with WeasyPrint (print CSS in the template)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jinja2
+
+from settlecheck._resources import data_dir
+
+
+def _num(x, digits=2):
+    if x is None:
+        return "—"
+    return f"{x:.{digits}f}"
+
+
+def _mm(x):
+    return "—" if x is None else f"{x:.2f}"
+
+
+def _status(s):
+    return {"reached": "reached", "not-reached": "not reached (> range)", "fails-without-settlement":
+            "fails without settlement", "pass": "PASS", "fail": "FAIL", "not-evaluated": "not evaluated",
+            "not-applicable": "not applicable"}.get(s, s)
+
+
+def environment() -> jinja2.Environment:
+    """The jinja2 environment: templates from the package data, autoescape, formatting filters."""
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(data_dir("templates"))),
+                             autoescape=jinja2.select_autoescape(["html"], default=True),
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env.filters.update(num=_num, mm=_mm, status=_status)
+    return env
+
+
+def render_html(context: dict) -> str:
+    """The self-contained HTML report."""
+    return environment().get_template("report.html").render(**context)
+
+
+def write_pdf(html: str, path: Path) -> str | None:
+    """Write the PDF; returns None on success or a message saying why it could not be written."""
+    try:
+        import weasyprint
+    except (ImportError, OSError) as exc:  # OSError: a missing system library (pango, cairo)
+        return (f"PDF not written: WeasyPrint could not be loaded ({exc}). Install WeasyPrint and its system "
+                "libraries (Debian: libpango-1.0-0 libpangoft2-1.0-0); the HTML report is complete.")
+    weasyprint.HTML(string=html).write_pdf(str(path))
+    return None
