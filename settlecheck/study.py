@@ -66,12 +66,14 @@ def run_study(rp, *, jobs: int | None = None, scheduler=None, use_cache: bool = 
         tasks.append(Task(key, g.label, sweep.evaluate_group, (rp, g, crit[g.line], method)))
     jobs = rp.project.compute.jobs if jobs is None else jobs
     scheduler = scheduler if scheduler is not None else rp.project.compute.scheduler
-    done = run_tasks(tasks, cache, jobs, scheduler, progress)
+    stats: dict = {}
+    done = run_tasks(tasks, cache, jobs, scheduler, progress, stats=stats)
     groups = [done[t.key] for t in tasks]
     verification = []
     if method == "superposition" and rp.project.analysis.verify != "none":
-        verification = _verify(rp, groups, crit, cache, jobs, scheduler, progress)
+        verification = _verify(rp, groups, crit, cache, jobs, scheduler, progress, stats)
     results = assemble(rp, groups, active, method, verification, ctx)
+    results["execution"] = {"tasks": stats["tasks"], "from_cache": stats["from_cache"]}
     return Study(results, ctx, active, crit)
 
 
@@ -85,7 +87,7 @@ def _critical_rows(groups) -> list[dict]:
     return rows
 
 
-def _verify(rp, groups, crit, cache, jobs, scheduler, progress) -> list[dict]:
+def _verify(rp, groups, crit, cache, jobs, scheduler, progress, stats) -> list[dict]:
     """Full-run verification of the governing case of each train (or of every reached case)."""
     rows = [r for r in _critical_rows(groups) if r["status"] == REACHED]
     if rp.project.analysis.verify == "governing":
@@ -102,7 +104,7 @@ def _verify(rp, groups, crit, cache, jobs, scheduler, progress) -> list[dict]:
         tasks.append(Task(key, f"verify {r['train']} {r['speed'] * 3.6:.0f} km/h {r['line']}", sweep.verify_case,
                           (rp, r["train"], r["speed"], r["line"], r["realization"], r["settlement_m"], c,
                            r["value_si"])))
-    done = run_tasks(tasks, cache, jobs, scheduler, progress)
+    done = run_tasks(tasks, cache, jobs, scheduler, progress, stats=stats)
     out = [done[t.key] for t in tasks]
     for v in out:
         if v["fallback"] is not None:

@@ -59,7 +59,8 @@ def default_jobs() -> int:
 
 
 def run_tasks(tasks: list[Task], cache: ResultCache, jobs: int = 0, scheduler: str | None = None,
-              progress: bool | None = None, on_result: Callable | None = None) -> dict[str, dict]:
+              progress: bool | None = None, on_result: Callable | None = None,
+              stats: dict | None = None) -> dict[str, dict]:
     """Run every task not already cached; returns results by key.
 
     Parameters
@@ -68,8 +69,13 @@ def run_tasks(tasks: list[Task], cache: ResultCache, jobs: int = 0, scheduler: s
         Worker processes (0 = all cores, 1 = in this process).
     scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://host:8786``), or a ``dask.distributed.Client``.
+    stats : dict, optional
+        Receives the counts ``tasks`` and ``from_cache``.
     """
     results: dict[str, dict] = {}
+    if stats is not None:
+        stats.setdefault("tasks", 0)
+        stats.setdefault("from_cache", 0)
     todo = []
     for t in tasks:
         hit = cache.get(t.key)
@@ -78,6 +84,9 @@ def run_tasks(tasks: list[Task], cache: ResultCache, jobs: int = 0, scheduler: s
         else:
             todo.append(t)
     prog = Progress(len(tasks), len(tasks) - len(todo), progress)
+    if stats is not None:
+        stats["tasks"] += len(tasks)
+        stats["from_cache"] += len(tasks) - len(todo)
 
     def finish(task, value):
         cache.put(task.key, value)

@@ -1,0 +1,192 @@
+"""Sweep, critical settlement, governing threshold, cache/resume and distributed execution."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from settlecheck.analysis import sweep
+from settlecheck.analysis.cache import ResultCache, task_key
+from settlecheck.analysis.execution import Task, run_tasks
+from settlecheck.analysis.threshold import FAILS_WITHOUT, NOT_REACHED, REACHED, first_crossing, secant_on_runs
+from settlecheck.config.project import load_project
+from settlecheck.study import run_study
+
+SMALL = """
+schema_version = 1
+[project]
+name = "small"
+design_settlement_mm = 5.0
+[[line]]
+name = "24 m"
+girder = "pc_box_24m"
+count = 3
+gap_m = 0.1
+settled_pier = 1
+settlement_range_mm = [0.0, 40.0]
+[[fleet]]
+train = "crh380a"
+label = "CRH380A"
+cars = 1
+speeds_kmh = [SPEEDS]
+[analysis]
+run_in_m = 60.0
+settlement_grid_step_mm = 10.0
+"""
+
+
+def small_project(tmp_path, speeds="350", extra=""):
+    f = tmp_path / "small.toml"
+    f.write_text(SMALL.replace("SPEEDS", speeds) + extra)
+    return f
+
+
+def test_first_crossing_statuses():
+    assert first_crossing(lambda d: 2 * d, 1.0, 0.0, 1.0).settlement == pytest.approx(0.5, abs=1e-7)
+    assert first_crossing(lambda d: 2 * d, 5.0, 0.0, 1.0).status == NOT_REACHED
+    assert first_crossing(lambda d: 2 + d, 1.0, 0.0, 1.0).status == FAILS_WITHOUT
+    # not monotonic: the first crossing counts
+    c = first_crossing(lambda d: abs(np.sin(6 * d)), 0.9, 0.0, 1.0)
+    assert c.status == REACHED and c.settlement == pytest.approx(np.arcsin(0.9) / 6, abs=1e-6)
+
+
+def test_secant_on_runs():
+    d, v, n = secant_on_runs(lambda d: d**1.1, 2.0, 1.0, 1.1)
+    assert v == pytest.approx(2.0, rel=0.005) and n < 8
+
+
+def test_characteristic_over_realizations():
+    r = [{"status": REACHED, "settlement_m": 0.02}, {"status": REACHED, "settlement_m": 0.01}]
+    assert sweep.characteristic(r, "min")["settlement_m"] == 0.01
+    assert sweep.characteristic(r, "mean")["settlement_m"] == pytest.approx(0.015)
+    assert sweep.characteristic(r + [{"status": NOT_REACHED, "settlement_m": None}], "min")["settlement_m"] == 0.01
+    assert sweep.characteristic([{"status": NOT_REACHED, "settlement_m": None}], "min")["status"] == NOT_REACHED
+    assert sweep.characteristic(r + [{"status": FAILS_WITHOUT, "settlement_m": None}], "min")["status"] == FAILS_WITHOUT
+
+
+def test_superposition_and_brute_force_agree(tmp_path):
+    rp = load_project(small_project(tmp_path))
+    sup = run_study(rp, jobs=1, use_cache=False, progress=False)
+    bru = run_study(rp, jobs=1, use_cache=False, progress=False, method="brute-force")
+    g1, g2 = sup.results["governing"], bru.results["governing"]
+    assert g1["status"] == REACHED and g1["rule_id"] == g2["rule_id"] == "CN.TB10621.CB_AZ"
+    assert g1["critical_settlement_mm"] == pytest.approx(g2["critical_settlement_mm"], rel=0.01)
+    v = sup.results["verification"]
+    assert len(v) == 1 and abs(v[0]["relative_error"]) < 0.005 and not v[0]["contact_lost"]
+    # every critical settlement of both methods
+    for a in sup.results["critical"]:
+        b = next(b for b in bru.results["critical"] if b["rule_id"] == a["rule_id"])
+        assert a["status"] == b["status"]
+        if a["status"] == REACHED:
+            assert a["critical_settlement_mm"] == pytest.approx(b["critical_settlement_mm"], rel=0.01)
+    # the check at the design settlement and the margin factor
+    dc = sup.results["design_check"]
+    assert dc["margin_factor"] == pytest.approx(g1["critical_settlement_mm"] / 5.0)
+    assert dc["passed"] is True
+
+
+def test_results_json_interface(tmp_path):
+    rp = load_project(small_project(tmp_path))
+    r = run_study(rp, jobs=1, cache_dir=str(tmp_path / "c"), progress=False).results
+    for key in ("schema_version", "settlecheck_version", "input_sha256", "method", "governing", "critical",
+                "cases", "verification", "seeds"):
+        assert key in r
+    assert set(r["governing"]) >= {"critical_settlement_mm", "train", "speed_kmh", "girder", "rule_id", "realization"}
+    assert set(r["critical"][0]) >= {"train", "speed_kmh", "girder", "rule_id", "realization",
+                                     "critical_settlement_mm", "status"}
+    assert set(r["cases"][0]) >= {"train", "speed_kmh", "girder", "realization", "settlement_mm", "indices"}
+    assert [c["settlement_mm"] for c in r["cases"]] == pytest.approx([0, 10, 20, 30, 40])
+    assert set(r["verification"][0]) >= {"train", "speed_kmh", "girder", "rule_id", "settlement_mm",
+                                         "surrogate_value", "full_value", "relative_error"}
+    json.dumps(r)  # JSON-serialisable
+
+
+def test_deterministic_and_cached(tmp_path):
+    rp = load_project(small_project(tmp_path))
+    t0 = time.perf_counter()
+    a = run_study(rp, jobs=1, cache_dir=str(tmp_path / "c"), progress=False).results
+    t1 = time.perf_counter()
+    b = run_study(rp, jobs=1, cache_dir=str(tmp_path / "c"), progress=False).results
+    t2 = time.perf_counter()
+    c = run_study(rp, jobs=1, use_cache=False, progress=False).results
+    assert b["execution"]["from_cache"] == b["execution"]["tasks"] and a["execution"]["from_cache"] == 0
+    assert t2 - t1 < 0.5 * (t1 - t0)
+    for r in (b, c):
+        assert r["governing"] == a["governing"]
+        assert r["critical"] == a["critical"]
+
+
+def test_cache_key_and_atomic_write(tmp_path):
+    cache = ResultCache(tmp_path)
+    k1, k2 = task_key({"a": 1.0}), task_key({"a": 1.0 + 1e-12})
+    assert k1 != k2 and k1 == task_key({"a": 1.0})
+    cache.put(k1, {"x": 1})
+    assert cache.get(k1) == {"x": 1} and not list(tmp_path.rglob("*.tmp"))
+    assert cache.clear() == 1 and cache.get(k1) is None
+
+
+def _square(x):
+    return {"x": x * x}
+
+
+def test_process_pool_runs_tasks(tmp_path):
+    tasks = [Task(task_key({"x": i}), f"t{i}", _square, (i,)) for i in range(6)]
+    stats = {}
+    out = run_tasks(tasks, ResultCache(tmp_path), jobs=2, progress=False, stats=stats)
+    assert [out[t.key]["x"] for t in tasks] == [i * i for i in range(6)] and stats["from_cache"] == 0
+    stats = {}
+    run_tasks(tasks, ResultCache(tmp_path), jobs=2, progress=False, stats=stats)
+    assert stats["from_cache"] == 6
+
+
+def test_dask_local_cluster(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    rp = load_project(small_project(tmp_path, "300, 350"))
+    local = run_study(rp, jobs=1, use_cache=False, progress=False).results
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        remote = run_study(rp, scheduler=client, use_cache=False, progress=False).results
+    assert remote["governing"] == local["governing"] and remote["critical"] == local["critical"]
+
+
+def test_interrupted_run_resumes(tmp_path):
+    f = small_project(tmp_path, "250, 270, 290, 310, 330, 350")
+    cache = tmp_path / ".settlecheck-cache"
+    env = {**os.environ, "CI": "1"}
+    cmd = [sys.executable, "-m", "settlecheck", "run", str(f), "-o", str(tmp_path / "out"), "--jobs", "1"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(cache.rglob("*.json"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    kept = {p: p.stat().st_mtime_ns for p in cache.rglob("*.json")}
+    assert 2 <= len(kept) < 6, "the run was not interrupted mid-sweep"
+    assert not list(cache.rglob("*.tmp"))
+    done = subprocess.run(cmd + ["-o", str(tmp_path / "out2")], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    res = json.loads((tmp_path / "out2" / "results.json").read_text())
+    assert res["execution"]["from_cache"] >= len(kept)
+    for p, t in kept.items():
+        assert p.stat().st_mtime_ns == t  # finished cases were not recomputed
+    full = run_study(load_project(f), jobs=1, use_cache=False, progress=False).results
+    assert res["governing"] == full["governing"]
+
+
+def test_check_a_settlement_profile_at_several_piers(tmp_path):
+    text = SMALL.replace("SPEEDS", "350").replace("settled_pier = 1", "settlement_profile_mm = [0.0, 4.0, 2.0, 0.0]")
+    f = tmp_path / "p.toml"
+    f.write_text(text.replace("design_settlement_mm = 5.0", "design_settlement_mm = 4.0"))
+    r = run_study(load_project(f), jobs=1, use_cache=False, progress=False).results
+    dc = r["design_check"]
+    static = {s["rule_id"]: s for s in r["static_checks"]}
+    assert static["CN.TB10621.SETTLE_DIFF_SLAB"]["value"] == pytest.approx(4.0)
+    assert dc["margin_factor"] == pytest.approx(r["governing"]["critical_settlement_mm"] / 4.0)
