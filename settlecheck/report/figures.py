@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
 import io
+import re
 
+import matplotlib
 import numpy as np
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
@@ -13,11 +16,23 @@ from settlecheck.excitation.irregularity import psd
 _STYLE = {"linewidth": 1.2}
 
 
+_ID = re.compile(r'id="([^"]+)"')
+
+
 def _svg(fig: Figure) -> str:
+    """Inline SVG text: metadata dropped, element ids prefixed so several figures can share one page."""
     buf = io.StringIO()
-    FigureCanvasSVG(fig).print_svg(buf, metadata={"Date": None})
+    with matplotlib.rc_context({"svg.hashsalt": "settlecheck"}):  # deterministic clip-path ids
+        FigureCanvasSVG(fig).print_svg(buf, metadata={"Date": None})
     text = buf.getvalue()
-    return text[text.index("<svg"):]
+    text = text[text.index("<svg"):]
+    text = re.sub(r"<metadata>.*?</metadata>", "", text, flags=re.S)
+    prefix = "f" + hashlib.sha1(text.encode()).hexdigest()[:10]  # deterministic, distinct per figure
+    ids = set(_ID.findall(text))
+    text = _ID.sub(lambda m: f'id="{prefix}-{m.group(1)}"', text)
+    for i in sorted(ids, key=len, reverse=True):
+        text = text.replace(f"#{i})", f"#{prefix}-{i})").replace(f'href="#{i}"', f'href="#{prefix}-{i}"')
+    return text
 
 
 def _fig(w=7.0, h=3.6):

@@ -1,0 +1,175 @@
+"""Report (HTML, PDF), the check gate and JUnit, end to end on quick.toml."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import xml.etree.ElementTree as ET
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from settlecheck.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("report")
+    text = (ROOT / "sample_projects" / "quick.toml").read_text()
+    text = text.replace('name = "Quick check: 24 m girders, CRH380A at 350 km/h"',
+                        'name = "Quick <script>alert(1)</script> & check"')
+    (d / "quick.toml").write_text(text)
+    r = CliRunner(env={"SOURCE_DATE_EPOCH": "1700000000"}).invoke(
+        main, ["report", str(d / "quick.toml"), "-o", str(d / "out")], catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    return d
+
+
+class _Cells(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.cells = {}
+        self.ids = set()
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if "data-key" in a:
+            self.cells[a["data-key"]] = a.get("data-mm")
+        if "id" in a:
+            self.ids.add(a["id"])
+        if tag == "span" and a.get("id") == "governing-mm":
+            self.cells["governing"] = a.get("data-mm")
+
+
+def test_report_files_and_sections(report_dir):
+    out = report_dir / "out"
+    for f in ("report.html", "report.pdf", "results.json"):
+        assert (out / f).stat().st_size > 1000
+    html = (out / "report.html").read_text()
+    for sec in ("headline", "critical", "index-figures", "excitation", "history", "inputs", "rules", "numerics",
+                "reproducibility", "static-checks", "provenance", "verification"):
+        assert f'id="{sec}"' in html, sec
+    assert "<script>" not in html and "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert not re.search(r'(src|href)="(https?:)?//', html) and "<link" not in html  # self-contained
+    ids = re.findall(r'id="([^"]+)"', html)
+    assert len(ids) == len(set(ids))  # figures' element ids do not collide
+    assert html.count("<svg") >= 5
+    assert "2023-11-14T22:13:20+00:00" in html  # SOURCE_DATE_EPOCH
+
+
+def test_numbers_in_html_equal_results_json(report_dir):
+    out = report_dir / "out"
+    res = json.loads((out / "results.json").read_text())
+    p = _Cells()
+    p.feed((out / "report.html").read_text())
+    assert float(p.cells["governing"]) == pytest.approx(res["governing"]["critical_settlement_mm"], rel=1e-12)
+    n = 0
+    for c in res["characteristic"]:
+        key = f"{c['train']}|{c['girder']}|{c['speed_kmh']}|{c['rule_id']}"
+        shown = p.cells[key]
+        if c["status"] == "reached":
+            assert float(shown) == pytest.approx(c["critical_settlement_mm"], rel=1e-12)
+        else:
+            assert shown in ("", "0")
+        n += 1
+    assert n >= 3
+    html = (out / "report.html").read_text()
+    assert f"{res['governing']['critical_settlement_mm']:.2f} mm" in html
+    assert res["input_sha256"] in html
+
+
+def test_reproducible_html(report_dir, tmp_path):
+    r = CliRunner(env={"SOURCE_DATE_EPOCH": "1700000000"}).invoke(
+        main, ["report", str(report_dir / "quick.toml"), "-o", str(tmp_path / "again"), "--no-pdf"])
+    assert r.exit_code == 0
+    assert (tmp_path / "again" / "report.html").read_text() == (report_dir / "out" / "report.html").read_text()
+
+
+def test_pdf_pages_and_text(report_dir):
+    pypdf = pytest.importorskip("pypdf")
+    res = json.loads((report_dir / "out" / "results.json").read_text())
+    reader = pypdf.PdfReader(str(report_dir / "out" / "report.pdf"))
+    assert len(reader.pages) >= 5
+    text = " ".join(page.extract_text() for page in reader.pages)
+    assert f"{res['governing']['critical_settlement_mm']:.2f} mm" in text
+    assert "page 1 of" in text and "Governing threshold" in text
+
+
+def test_html_opens_in_headless_browser(report_dir):
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        pytest.skip("Debian chromium not installed (.ci/run installs it)")
+    shot = report_dir / "shot.png"
+    cmd = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           f"--user-data-dir={report_dir / 'chrome'}", "--enable-logging=stderr", "--v=0", "--window-size=1200,2400",
+           f"--screenshot={shot}", (report_dir / "out" / "report.html").as_uri()]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert shot.exists() and shot.stat().st_size > 10000
+    console = [ln for ln in r.stderr.splitlines() if "CONSOLE" in ln or "Failed to load resource" in ln]
+    assert console == []
+
+
+def _check(project, *args):
+    return CliRunner().invoke(main, ["check", str(project), *args])
+
+
+def test_check_passes_and_writes_junit(report_dir, tmp_path):
+    r = _check(report_dir / "quick.toml", "--junit", str(tmp_path / "j.xml"), "--json", str(tmp_path / "r.json"))
+    assert r.exit_code == 0, r.output
+    assert "RESULT: PASS" in r.output and "CN.TB10621.CB_AZ" in r.output
+    suite = ET.parse(tmp_path / "j.xml").getroot()
+    cases = suite.findall("testcase")
+    assert int(suite.get("tests")) == len(cases) and int(suite.get("failures")) == 0
+    names = {(c.get("classname"), c.get("name")) for c in cases}
+    assert ("CRH380A.24 m.350kmh", "CN.TB10621.CB_AZ") in names
+    assert json.loads((tmp_path / "r.json").read_text())["design_check"]["passed"] is True
+
+
+def test_check_fails_for_a_failing_design(report_dir, tmp_path):
+    text = (report_dir / "quick.toml").read_text().replace("design_settlement_mm = 5.0", "design_settlement_mm = 28.0")
+    f = tmp_path / "fail.toml"
+    f.write_text(text)
+    r = _check(f, "--junit", str(tmp_path / "j.xml"))
+    assert r.exit_code == 1, r.output
+    assert "RESULT: FAIL" in r.output
+    suite = ET.parse(tmp_path / "j.xml").getroot()
+    failures = [c for c in suite.findall("testcase") if c.find("failure") is not None]
+    assert {c.get("name") for c in failures} >= {"CN.TB10621.CB_AZ", "CN.TB10621.SETTLE_DIFF_SLAB"}
+    msg = next(c for c in failures if c.get("name") == "CN.TB10621.CB_AZ").find("failure").get("message")
+    assert re.search(r"value [\d.]+ g > limit 0\.13 g \(clause: ", msg)
+
+
+def test_check_target_threshold(report_dir, tmp_path):
+    text = (report_dir / "quick.toml").read_text().replace("design_settlement_mm = 5.0",
+                                                         "design_settlement_mm = 1.0\ntarget_threshold_mm = 28.0")
+    f = tmp_path / "t.toml"
+    f.write_text(text)
+    r = _check(f)
+    assert r.exit_code == 1 and "target threshold 28.00 mm: FAIL" in r.output
+
+
+def test_check_exit_2_on_bad_input_and_missing_design(tmp_path, report_dir):
+    (tmp_path / "bad.toml").write_text("schema_version = 1\n[project\n")
+    assert _check(tmp_path / "bad.toml").exit_code == 2
+    text = (report_dir / "quick.toml").read_text().replace("design_settlement_mm = 5.0\n", "")
+    (tmp_path / "nodesign.toml").write_text(text)
+    r = _check(tmp_path / "nodesign.toml")
+    assert r.exit_code == 2 and "design_settlement_mm" in r.output
+
+
+def test_check_exit_3_on_numerical_error(report_dir, tmp_path):
+    # a 60 mm step up in the track: the wheel force diverges; the error names the case
+    text = (report_dir / "quick.toml").read_text() + (
+        '[[track.defects]]\nkind = "step"\nheight_mm = -60.0\nposition_m = 10.0\nramp_length_m = 0.0\n')
+    f = tmp_path / "step.toml"
+    f.write_text(text)
+    r = _check(f, "--no-cache")
+    assert r.exit_code == 3, r.output
+    assert "diverged" in r.output and "CRH380A" in r.output
