@@ -179,7 +179,8 @@ def rules_show(name):
             flag = "  [not evaluated: needs a static ZK-load analysis]"
         click.echo(f"{r.id}: {r.title}{flag}")
         click.echo(f"    limit {r.comparison} {r.limit:g} {r.unit}; index {r.index}; {r.definition}")
-        click.echo(f"    clause: {r.clause}; evidence {r.evidence}{'' if r.normative else ' (not normative: unverified)'}")
+        unverified = "" if r.normative else " (not normative: unverified)"
+        click.echo(f"    clause: {r.clause}; evidence {r.evidence}{unverified}")
         if r.speed_range_kmh or r.track_type != "any":
             click.echo(f"    applies to: speeds {r.speed_range_kmh or 'all'} km/h, track {r.track_type}")
 
@@ -260,7 +261,8 @@ def simulate(project, train, speed_kmh, settlement_mm, realization, line_name, o
         raise InputError("<command line>", "--line", f"unknown line {line_name!r}; lines: {', '.join(ctx.lines)}")
     n_real = rp.project.track.irregularity.realizations
     if not -1 <= realization < n_real:
-        raise InputError("<command line>", "--realization", f"value {realization} out of range; allowed: -1..{n_real - 1}")
+        raise InputError("<command line>", "--realization",
+                         f"value {realization} out of range; allowed: -1..{n_real - 1}")
     case = Case(t.spec.name, speed_kmh / 3.6, line_name, settlement_mm * 1e-3, None if realization < 0 else realization)
     res = run_case(ctx, case)
     zone = evaluation_zone(ctx.lines[line_name])
@@ -315,7 +317,8 @@ def bench(quick):
 
 
 def _study_options(f):
-    f = click.option("--jobs", type=int, default=None, help="worker processes (default: [compute] jobs, 0 = all cores)")(f)
+    f = click.option("--jobs", type=int, default=None,
+                     help="worker processes (default: [compute] jobs, 0 = all cores)")(f)
     f = click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")(f)
     f = click.option("--no-cache", is_flag=True, help="recompute everything, do not read or write the cache")(f)
     f = click.option("--method", type=click.Choice(["superposition", "brute-force"]), default=None,
@@ -478,7 +481,8 @@ def check(project, junit_path, json_path, jobs, scheduler, no_cache, method):
     if dc["design_settlement_mm"] is not None:
         click.echo(f"design settlement {dc['design_settlement_mm']:.2f} mm"
                    + (f", margin factor lambda* = {dc['margin_factor']:.2f}" if dc["margin_factor"] else ""))
-        click.echo(f"{'train':>10s} {'km/h':>5s} {'girder':>7s} {'rule':>26s} {'value':>9s} {'limit':>9s} {'util':>6s}  status")
+        click.echo(f"{'train':>10s} {'km/h':>5s} {'girder':>7s} {'rule':>26s} {'value':>9s} {'limit':>9s} "
+                   f"{'util':>6s}  status")
         for o in dc["outcomes"]:
             val = "" if o["value"] is None else f"{o['value']:9.4f}"
             util = "" if o["utilisation"] is None else f"{o['utilisation']:6.3f}"

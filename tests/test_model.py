@@ -9,7 +9,7 @@ import pytest
 import scipy.linalg
 
 from settlecheck._kernels.coupled import newmark_rail_solve, newmark_rail_update
-from settlecheck.analysis.simulate import (Numerics, Structure, TrackModel, _factor, check_stability, run)
+from settlecheck.analysis.simulate import Numerics, TrackModel, _factor, check_stability, run
 from settlecheck.config import library
 from settlecheck.config.library import GirderData, Provenance
 from settlecheck.errors import NumericalError

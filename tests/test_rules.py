@@ -14,8 +14,16 @@ from settlecheck.analysis.simulate import SimulationResult
 from settlecheck.cli import main
 from settlecheck.config.project import parse_project, resolve
 from settlecheck.errors import InputError
-from settlecheck.rules.evaluate import (STATUS_FAIL, STATUS_NOT_APPLICABLE, STATUS_NOT_EVALUATED, STATUS_PASS,
-                                        active_rules, dynamic_value, outcome, static_settlement_value)
+from settlecheck.rules.evaluate import (
+    STATUS_FAIL,
+    STATUS_NOT_APPLICABLE,
+    STATUS_NOT_EVALUATED,
+    STATUS_PASS,
+    active_rules,
+    dynamic_value,
+    outcome,
+    static_settlement_value,
+)
 from settlecheck.rules.model import load_ruleset_file
 from settlecheck.rules.registry import RuleRegistry
 

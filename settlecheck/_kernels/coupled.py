@@ -71,9 +71,10 @@ def newmark_rail_solve(u, ud, udd, w, y, fext, m_band, c_diag, lower, dinv, dt):
     """Displacement of one trapezoidal Newmark step of the banded rail system, into ``y``.
 
     Solves (K + 4M/dt^2 + 2C/dt) y = f + M (4u/dt^2 + 4ud/dt + udd) + C (2u/dt + ud) with the
-    factor (lower, dinv); :func:`newmark_rail_update` then updates the state. The window is uniform, so in the interior the mass band
-    is periodic (w row, theta row; 5 non-zeros each) and its coefficients are read once; the
-    substitutions carry the previous rows in registers so only one multiply-add is on the critical path.
+    factor (lower, dinv); :func:`newmark_rail_update` then updates the state. The window is uniform,
+    so in the interior the mass band is periodic (w row, theta row; 5 non-zeros each) and its
+    coefficients are read once; the substitutions carry the previous rows in registers so only one
+    multiply-add is on the critical path.
     """
     n = u.shape[0]
     a0 = 4.0 / (dt * dt)
@@ -154,15 +155,10 @@ def simulate_kernel(
     n_cars, nd = v_mass.shape
     n_w = wheel_dof.shape[0]
     n = u.shape[0]
-    n_fw = c_diag.shape[0]  # unused size guard
     n_g, n_m = g_mass.shape
     n_fast_win = (n - 2) // (2 * elems_per_bay) + 1
     shift_dofs = 2 * elems_per_bay
     n_fast_total = fast_girder.shape[0]
-
-    a0 = 4.0 / (dt * dt)
-    a1 = 2.0 / dt
-    a2 = 4.0 / dt
 
     acc = np.zeros(n_cars * nd)
     acc_prev = np.zeros(n_cars * nd)
@@ -285,8 +281,8 @@ def simulate_kernel(
             gc = 0.0
             for k in range(4):
                 z_free += shp[w, k] * y[2 * e + k]
-                for l in range(4):
-                    gc += shp[w, k] * shp[w, l] * resp_cols[t_el, k, resp_half + l]
+                for m2 in range(4):
+                    gc += shp[w, k] * shp[w, m2] * resp_cols[t_el, k, resp_half + m2]
             xw = x_lead - wheel_offset[w]
             d0 = x_new[wheel_dof[w]] - z_free - _interp(r_grid, r_x0, r_dx, xw)
             pw = 0.0

@@ -19,8 +19,7 @@ from settlecheck.analysis import indices as ix
 from settlecheck.analysis.cases import Case, evaluation_zone, run_case
 from settlecheck.analysis.context import StudyContext, build_context
 from settlecheck.analysis.superposition import Combined, unit_response
-from settlecheck.analysis.threshold import (FAILS_WITHOUT, NOT_REACHED, REACHED, Critical, first_crossing,
-                                            secant_on_runs)
+from settlecheck.analysis.threshold import FAILS_WITHOUT, NOT_REACHED, REACHED, Critical, first_crossing, secant_on_runs
 from settlecheck.config._schema import to_dict
 
 VERIFY_TOLERANCE = 0.005
@@ -133,7 +132,7 @@ def evaluate_group(rp, group: Group, criteria, method: str) -> dict:
             r0 = s0 if real is None else full(0.0, real)
             crit = {}
             for c in active:
-                crit[c.id] = _crit_dict(first_crossing(lambda d, c=c: c.value(Combined(r0, g, d), zone),
+                crit[c.id] = _crit_dict(first_crossing(lambda d, c=c, r0=r0: c.value(Combined(r0, g, d), zone),
                                                        c.limit_si, lo, hi))
             rows = [_grid_row(Combined(r0, g, d), zone, active, d) for d in grid]
             block = {"realization": real, "critical": crit, "grid": rows,

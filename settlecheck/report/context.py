@@ -85,8 +85,9 @@ def build_context(study, governing_case=None, governing_result=None, pdf_note: s
     irregularity = []
     for irr in exc["irregularity"][:1]:
         irregularity.append({**{k: v for k, v in irr.items() if not k.startswith("_")},
-                             "svg": figures.irregularity_sample(irr["_sample"], rp.spectrum, p.track.irregularity.band,
-                                                                f"Irregularity sample, realization {irr['realization']}")})
+                             "svg": figures.irregularity_sample(
+                                 irr["_sample"], rp.spectrum, p.track.irregularity.band,
+                                 f"Irregularity sample, realization {irr['realization']}")})
     data_sets = [_provenance("rail", rp.rail), _provenance("fastener", rp.fastener)]
     if rp.spectrum is not None:
         data_sets.append(_provenance("spectrum", rp.spectrum))

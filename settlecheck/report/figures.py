@@ -113,7 +113,7 @@ def index_vs_settlement(series: dict[str, tuple[np.ndarray, np.ndarray]], limit:
     for label, (d_mm, val) in series.items():
         ax.plot(d_mm, val, marker="o", markersize=3, label=label, **_STYLE)
     ax.axhline(limit, color="r", linestyle="--", label=f"limit {limit:g}")
-    for label, dc in (critical or {}).items():
+    for dc in (critical or {}).values():
         if dc is not None:
             ax.axvline(dc, color="0.5", linestyle=":", linewidth=0.8)
     ax.set_xlabel("pier settlement d [mm]")

@@ -101,10 +101,12 @@ class RuleRegistry:
         else:
             close = difflib.get_close_matches(name, list(self.rulesets), n=1)
             hint = f"did you mean '{close[0]}'? " if close else ""
-            raise InputError(file, key, f"unknown rule set {name!r}; {hint}available: {', '.join(sorted(self.rulesets))}")
+            raise InputError(file, key, f"unknown rule set {name!r}; {hint}available: "
+                             f"{', '.join(sorted(self.rulesets))}")
         rs = load_ruleset_file(p)
         known = set(self.indices) | NEEDS_SPATIAL | NEEDS_STATIC_ZK | STATIC_SETTLEMENT
         for i, r in enumerate(rs.rule):
             if r.index not in known:
-                raise InputError(str(p), f"rule[{i}].index", f"unknown index {r.index!r}; known: {', '.join(sorted(known))}")
+                raise InputError(str(p), f"rule[{i}].index",
+                                 f"unknown index {r.index!r}; known: {', '.join(sorted(known))}")
         return rs

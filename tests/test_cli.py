@@ -1,0 +1,83 @@
+"""Commands: excitation, simulate, bench entry, python -m, exit codes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from settlecheck.cli import main
+
+
+def test_excitation_command(wuhan, tmp_path):
+    r = CliRunner().invoke(main, ["excitation", str(wuhan), "-o", str(tmp_path)], catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    data = json.loads((tmp_path / "excitation.json").read_text())
+    assert data["schema_version"] == 1
+    p = data["parameters"]
+    assert p["rail_EI_Nm2"] == pytest.approx(2.059e11 * 3.217e-5)
+    assert p["fastener_stiffness_N_per_m"] == 6e7 and p["fastener_spacing_m"] == 0.6
+    assert set(p["girders"]) == {"pc_box_24m", "pc_box_32m"}
+    assert p["girders"]["pc_box_32m"] == {"length_m": 32.6, "span_m": 31.5, "bearing_offset_m": 0.55}
+    lines = {ln["line"]: ln for ln in data["lines"]}
+    for name in ("24 m", "32 m"):
+        rows = lines[name]["deformation"]
+        assert [r["settlement_mm"] for r in rows] == pytest.approx([5, 10, 15, 20, 25, 30])
+        for row in rows:
+            # the girder ends over the settled pier go down by d (1 + l_b1/l_b0); the rail smooths that kink
+            assert row["settlement_mm"] < row["peak_mm"] < row["settlement_mm"] * (
+                1 + 0.55 / (23.5 if name == "24 m" else 31.5))
+            assert row["frequency_hz"]["350"] == pytest.approx(350 / 3.6 / row["length_m"])
+    # the deformation area of a 32 m line is longer than that of a 24 m line
+    assert lines["32 m"]["deformation"][0]["length_m"] > lines["24 m"]["deformation"][0]["length_m"]
+    irr = data["irregularity"][0]
+    assert irr["target_rms_mm"] == pytest.approx(0.715, abs=0.002) and irr["seed"] == [20150202, 0]
+    csv = np.loadtxt(tmp_path / "rail_deformation_32_m.csv", delimiter=",", skiprows=1)
+    head = (tmp_path / "rail_deformation_32_m.csv").read_text().splitlines()[0]
+    assert head.startswith("x_m,z_mm") and csv.shape[1] == 7
+    for f in ("rail_deformation_24_m.svg", "rail_deformation_32_m.svg", "irregularity_r0.svg", "irregularity_r0.csv"):
+        assert (tmp_path / f).stat().st_size > 1000
+    assert "f@350" in r.output and "32 m" in r.output
+
+
+def test_simulate_command(wuhan, tmp_path):
+    r = CliRunner().invoke(main, ["simulate", str(wuhan), "--train", "CRH2C", "--speed", "250", "--settlement", "20",
+                                  "-o", str(tmp_path)], catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    assert "car-body vertical acceleration, over bogie" in r.output and "wheel unloading rate" in r.output
+    npz = np.load(next(tmp_path.glob("*.npz")))
+    assert npz["carbody_acc"].shape[1:] == (8, 3) and npz["wheel_force"].shape[1] == 32
+    assert next(tmp_path.glob("*.csv")).read_text().startswith("t_s,x_lead_m,car1_centre_acc_m_s2")
+    assert next(tmp_path.glob("*.svg")).stat().st_size > 1000
+
+
+@pytest.mark.parametrize("args,key", [(["--train", "CRH9"], "--train"),
+                                      (["--train", "CRH2C", "--speed", "-3"], "--speed"),
+                                      (["--train", "CRH2C", "--realization", "5"], "--realization")])
+def test_simulate_bad_arguments(wuhan, tmp_path, args, key):
+    base = ["simulate", str(wuhan), "--speed", "250"]
+    r = CliRunner().invoke(main, base + args + ["-o", str(tmp_path)])
+    assert r.exit_code == 2 and key in r.output
+
+
+def test_python_dash_m_and_exit_code_for_usage_error():
+    r = subprocess.run([sys.executable, "-m", "settlecheck", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and "settlecheck" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "settlecheck", "no-such-command"], capture_output=True, text=True)
+    assert r.returncode == 2
+    r = subprocess.run([sys.executable, "-m", "settlecheck", "validate", "/nonexistent.toml"], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "not found" in r.stderr
+
+
+def test_cache_clear(tmp_path, quick):
+    f = tmp_path / "q.toml"
+    f.write_text(quick.read_text())
+    (tmp_path / ".settlecheck-cache" / "ab").mkdir(parents=True)
+    (tmp_path / ".settlecheck-cache" / "ab" / "abc.json").write_text("{}")
+    r = CliRunner().invoke(main, ["cache", "clear", str(f)])
+    assert r.exit_code == 0 and "removed 1" in r.output
