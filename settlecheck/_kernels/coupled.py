@@ -138,7 +138,7 @@ def simulate_kernel(
     eff_lower, eff_dinv, m_band, c_diag, elem_len, elems_per_bay, spacing, k_p, c_p, u, ud, udd,
     win_x0, win_fast0, resp_cols, resp_half,
     # girders
-    fast_girder, fast_phi, g_mass, g_k, g_c, g_mid, q, qd,
+    fast_girder, fast_phi, g_mass, g_k, g_c, g_mid, q, qd, nz_row, nz_col,
     # excitation, motion
     r_grid, r_x0, r_dx, dt, n_steps, speed, x_lead0, lead_window_offset, diverge_factor,
     # outputs
@@ -349,13 +349,15 @@ def simulate_kernel(
         # ---- vehicle accelerations
         for i in range(n_cars * nd):
             acc_prev[i] = acc[i]
+        # suspension forces over the non-zero pattern of K and C (about 40 of 100 entries for a 10-DOF car)
         for c in range(n_cars):
             base = c * nd
             for i in range(nd):
-                s = v_grav[c, i]
-                for j in range(nd):
-                    s -= v_k[c, i, j] * x_new[base + j] + v_c[c, i, j] * v_new[base + j]
-                acc[base + i] = s
+                acc[base + i] = v_grav[c, i]
+            for z in range(nz_row.shape[0]):
+                i = nz_row[z]
+                j = nz_col[z]
+                acc[base + i] -= v_k[c, i, j] * x_new[base + j] + v_c[c, i, j] * v_new[base + j]
         for w in range(n_w):
             acc[wheel_dof[w]] -= force[w]
         for c in range(n_cars):

@@ -37,7 +37,7 @@ class Critical:
 
 
 def first_crossing(value: Callable[[float], float], limit: float, d_lo: float, d_hi: float,
-                   n_scan: int = 61, xtol: float = 1e-7) -> Critical:
+                   n_scan: int = 31, xtol: float = 1e-7) -> Critical:
     """Smallest d in [d_lo, d_hi] with value(d) = limit (value(d) - limit changes sign from - to +).
 
     The range is scanned on ``n_scan`` points first, so an index that is not monotonic in d still gives
