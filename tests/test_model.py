@@ -303,3 +303,27 @@ def test_ten_dof_car_static_loads_and_symmetry():
     assert np.all(np.linalg.eigvalsh(k) >= -1e-6)
     assert s_w == pytest.approx([10.0, 7.5, -7.5, -10.0])
     assert dataclasses.is_dataclass(CRH380A)
+
+
+def test_structural_route_static_rail_shape_equals_closed_form():
+    """Settle the bearings and let the model's rail (free-ended window on fasteners) follow: its static
+    shape equals the closed-form mapping (DESIGN.md 3.1, structural route)."""
+    from settlecheck.excitation import geometry as G
+    from settlecheck.excitation import mapping as M
+
+    g = girder()
+    line = [g] * 6
+    geom = G.line_geometry(line, 0.1)
+    tr = chn60_track()
+    dom = M.rail_domain(geom, tr.spacing, 40.0)
+    x0 = dom.x_fasteners[0] - 66 * tr.spacing  # the same fastener grid, reaching 40 m further out
+    n_bays = int(np.ceil((geom.end + 160.0) / tr.spacing))
+    win = railmod.rail_window(tr.ei, tr.mass_per_length, tr.k_p, 0.0, tr.spacing, 2, n_bays)
+    xf = x0 + tr.spacing * np.arange(n_bays + 1)
+    s = G.unit_settlement(6, 3) * 0.01
+    f = np.zeros(win.n_dof)
+    f[win.fastener_dofs] = tr.k_p * G.girder_displacement(geom, s, xf)
+    u = scipy.linalg.solveh_banded(railmod.to_scipy_upper(win.stiffness), f)[win.fastener_dofs]
+    zc = M.rail_deformation_closed_form(dom, geom, s, tr.k_p, tr.ei, xf)
+    near = np.abs(xf - geom.support_x[3]) < 60
+    assert np.max(np.abs(u[near] - zc[near])) < 1e-6 * 0.01
