@@ -99,33 +99,6 @@ def to_scipy_upper(band: np.ndarray) -> np.ndarray:
     return ab
 
 
-def banded_ldl(band: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """LDL^T factor of a symmetric positive definite banded matrix (upper storage).
-
-    Returns ``lower`` with ``lower[d, i] = L[i, i - d]`` (d = 1..3) and the reciprocal pivots ``1/D``.
-    """
-    n = band.shape[1]
-    b = HALF_BANDWIDTH
-    lower = np.zeros((b + 1, n))
-    dinv = np.zeros(n)
-    d = np.zeros(n)
-    for i in range(n):
-        # L[i, k] D[k] = A[i, k] - sum_{m<k} L[i, m] D[m] L[k, m], for k = i-b..i-1
-        for k in range(max(0, i - b), i):
-            s = band[i - k, k]
-            for m in range(max(0, i - b), k):
-                s -= lower[i - m, i] * d[m] * lower[k - m, k]
-            lower[i - k, i] = s / d[k]
-        s = band[0, i]
-        for m in range(max(0, i - b), i):
-            s -= lower[i - m, i] ** 2 * d[m]
-        if not s > 0:
-            raise ValueError("banded matrix is not positive definite")
-        d[i] = s
-        dinv[i] = 1.0 / s
-    return lower, dinv
-
-
 def hermite(xi: float, le: float) -> np.ndarray:
     """Hermite shape functions at local coordinate xi in [0, 1] (w1, theta1, w2, theta2)."""
     return np.array([1 - 3 * xi**2 + 2 * xi**3, le * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3,
