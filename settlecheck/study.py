@@ -11,8 +11,6 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from settlecheck import MODEL_VERSION, __version__
 from settlecheck.analysis import sweep
 from settlecheck.analysis.cache import ResultCache, task_key
@@ -290,8 +288,3 @@ def governing_time_history(study: Study, train: str):
     c = min(rows, key=lambda c: c["critical_settlement_mm"])
     case = Case(train, c["speed_kmh"] / 3.6, c["girder"], c["critical_settlement_mm"] * 1e-3, c["realization"])
     return case, run_case(study.context, case)
-
-
-def as_array(x):
-    """Helper for templates: list -> ndarray."""
-    return np.asarray(x)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from settlecheck.analysis.context import StudyContext
-from settlecheck.excitation import irregularity, mapping
+from settlecheck.excitation import mapping
 
 SCHEMA_VERSION = 1
 
@@ -65,8 +65,3 @@ def strip_private(data):
     if isinstance(data, list):
         return [strip_private(v) for v in data]
     return data
-
-
-def sample_psd(sample: irregularity.ProfileSample):
-    """Welch PSD of a sample [1/m, m^2/(1/m)]."""
-    return irregularity.welch_psd(sample)

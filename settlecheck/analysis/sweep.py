@@ -10,7 +10,6 @@ rules layer.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -216,8 +215,3 @@ def replace_group_critical(group_result: dict, real, rule_id: str, d_new: float,
         if block["realization"] == real and rule_id in block["critical"]:
             block["critical"][rule_id] = {"status": REACHED, "settlement_m": d_new, "value_si": v_new,
                                           "verified_by": "secant"}
-
-
-def numerics_record(rp) -> dict:
-    """Numerical settings for the record."""
-    return dataclasses.asdict(rp.project.analysis)
