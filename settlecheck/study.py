@@ -58,20 +58,23 @@ def run_study(rp, *, jobs: int | None = None, scheduler=None, use_cache: bool = 
     method = method or rp.project.analysis.method
     crit = {name: criteria_for_line(registry, active, lc.modes.frequencies) for name, lc in ctx.lines.items()}
     cache = ResultCache(cache_dir_of(rp, cache_dir, use_cache))
-    tasks = []
-    for g in sweep.plan(rp):
-        key = task_key(sweep.group_inputs(rp, g, crit[g.line], method))
-        tasks.append(Task(key, g.label, sweep.evaluate_group, (rp, g, crit[g.line], method)))
+    plan = sweep.plan(rp)
+    keys = [task_key(sweep.group_inputs(rp, g, crit[g.line], method)) for g in plan]
+    tasks = {}
+    for g, key in zip(plan, keys):  # groups with identical physical inputs are simulated once
+        tasks.setdefault(key, Task(key, g.label, sweep.evaluate_group, (rp, g, crit[g.line], method)))
     jobs = rp.project.compute.jobs if jobs is None else jobs
     scheduler = scheduler if scheduler is not None else rp.project.compute.scheduler
     stats: dict = {}
-    done = run_tasks(tasks, cache, jobs, scheduler, progress, stats=stats)
-    groups = [done[t.key] for t in tasks]
+    done = run_tasks(list(tasks.values()), cache, jobs, scheduler, progress, stats=stats)
+    groups = [{**done[key], "train": g.train} for g, key in zip(plan, keys)]
+    stats["shared"] = len(plan) - len(tasks)
     verification = []
     if method == "superposition" and rp.project.analysis.verify != "none":
         verification = _verify(rp, groups, crit, cache, jobs, scheduler, progress, stats)
     results = assemble(rp, groups, active, method, verification, ctx)
-    results["execution"] = {"tasks": stats["tasks"], "from_cache": stats["from_cache"]}
+    results["execution"] = {"tasks": stats["tasks"], "from_cache": stats["from_cache"],
+                            "groups_sharing_identical_inputs": stats["shared"]}
     return Study(results, ctx, active, crit)
 
 

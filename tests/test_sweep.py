@@ -189,3 +189,15 @@ def test_check_a_settlement_profile_at_several_piers(tmp_path):
     static = {s["rule_id"]: s for s in r["static_checks"]}
     assert static["CN.TB10621.SETTLE_DIFF_SLAB"]["value"] == pytest.approx(4.0)
     assert dc["margin_factor"] == pytest.approx(r["governing"]["critical_settlement_mm"] / 4.0)
+
+
+def test_trains_with_identical_data_are_simulated_once(tmp_path):
+    text = SMALL.replace("SPEEDS", "350") + '[[fleet]]\ntrain = "crh380a"\nlabel = "CRH380A-again"\ncars = 1\n' \
+                                            "speeds_kmh = [350]\n"
+    f = tmp_path / "twice.toml"
+    f.write_text(text)
+    r = run_study(load_project(f), jobs=1, use_cache=False, progress=False).results
+    assert r["execution"]["groups_sharing_identical_inputs"] == 1 and r["execution"]["tasks"] >= 1
+    a = [c for c in r["critical"] if c["train"] == "CRH380A"]
+    b = [c for c in r["critical"] if c["train"] == "CRH380A-again"]
+    assert [x["critical_settlement_mm"] for x in a] == [x["critical_settlement_mm"] for x in b]

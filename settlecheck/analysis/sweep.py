@@ -70,12 +70,18 @@ def group_inputs(rp, group: Group, criteria, method: str) -> dict:
     line = next(x for x in rp.lines if x.spec.name == group.line)
     p = rp.project
     return {"kind": "group", "method": method, "speed": group.speed,
-            "vehicle": to_dict(train.vehicle), "cars": train.spec.cars,
+            "vehicle": vehicle_physics(train.vehicle, train.spec.cars), "cars": train.spec.cars,
             "line": to_dict(line.spec), "girders": [to_dict(g) for g in line.girders],
             "rail": to_dict(rp.rail), "fastener": to_dict(rp.fastener),
             "spectrum": to_dict(rp.spectrum) if rp.spectrum else None, "track": to_dict(p.track),
             "analysis": to_dict(p.analysis), "design": p.project.design_settlement,
             "criteria": [[c.id, to_dict(c.active.rule), c.limit_si] for c in criteria]}
+
+
+def vehicle_physics(vehicle, n_cars: int) -> list[dict]:
+    """The physical data of a train's cars, without names or provenance: trains with identical data (e.g.
+    two labels on one proxy set) share their cache entries and are simulated once."""
+    return [to_dict(c) for c in vehicle.car_sequence(n_cars)]
 
 
 _CONTEXTS: dict[str, StudyContext] = {}
