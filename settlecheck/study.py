@@ -73,6 +73,7 @@ def run_study(rp, *, jobs: int | None = None, scheduler=None, use_cache: bool = 
     if method == "superposition" and rp.project.analysis.verify != "none":
         verification = _verify(rp, groups, crit, cache, jobs, scheduler, progress, stats)
     results = assemble(rp, groups, active, method, verification, ctx)
+    results["runs"] = int(sum(done[k]["runs"] for k in tasks)) + len(verification)
     results["execution"] = {"tasks": stats["tasks"], "from_cache": stats["from_cache"],
                             "groups_sharing_identical_inputs": stats["shared"]}
     return Study(results, ctx, active, crit)
