@@ -6,10 +6,12 @@ import json
 import re
 import shutil
 import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -173,3 +175,20 @@ def test_check_exit_3_on_numerical_error(report_dir, tmp_path):
     r = _check(f, "--no-cache")
     assert r.exit_code == 3, r.output
     assert "diverged" in r.output and "CRH380A" in r.output
+
+
+def test_missing_weasyprint_gives_message_and_html(report_dir, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "weasyprint", None)  # import fails as with a missing system library
+    r = CliRunner().invoke(main, ["report", str(report_dir / "quick.toml"), "-o", str(tmp_path / "o")])
+    assert r.exit_code == 0
+    assert "PDF not written" in r.output and (tmp_path / "o" / "report.html").exists()
+    assert not (tmp_path / "o" / "report.pdf").exists()
+    assert "PDF not written" in (tmp_path / "o" / "report.html").read_text()
+
+
+def test_python_api_simulate(report_dir):
+    from settlecheck.analysis.cases import simulate
+    from settlecheck.config.project import load_project
+
+    res = simulate(load_project(report_dir / "quick.toml"), "CRH380A", 350 / 3.6, 0.01, None)
+    assert res.carbody_acc.shape[1:] == (3, 3) and np.isfinite(res.wheel_force).all()
