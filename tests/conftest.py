@@ -14,6 +14,22 @@ from settlecheck.excitation.geometry import line_geometry
 from settlecheck.model.girder import girder_modes, mode_shapes_at
 
 ROOT = Path(__file__).resolve().parent.parent
+MINIMAL_PROJECT = """
+schema_version = 1
+[project]
+name = "t"
+[[line]]
+name = "32 m"
+girder = "pc_box_32m"
+count = 3
+gap_m = 0.1
+settled_pier = 1
+[[fleet]]
+train = "crh380a"
+cars = 2
+speeds_kmh = [300]
+"""
+"""A minimal valid project file (text), for tests that change one thing in it."""
 SAMPLES = ROOT / "sample_projects"
 
 

@@ -20,23 +20,10 @@ from settlecheck.config._schema import to_dict
 from settlecheck.config.jsonschema import project_schema
 from settlecheck.config.project import load_project, parse_project
 from settlecheck.errors import InputError
+from tests.conftest import MINIMAL_PROJECT
 
 ROOT = Path(__file__).resolve().parent.parent
-MINIMAL = """
-schema_version = 1
-[project]
-name = "t"
-[[line]]
-name = "32 m"
-girder = "pc_box_32m"
-count = 3
-gap_m = 0.1
-settled_pier = 1
-[[fleet]]
-train = "crh380a"
-cars = 2
-speeds_kmh = [300]
-"""
+MINIMAL = MINIMAL_PROJECT
 
 
 def run_cli(*args):

@@ -26,6 +26,7 @@ from settlecheck.rules.evaluate import (
 )
 from settlecheck.rules.model import load_ruleset_file
 from settlecheck.rules.registry import RuleRegistry
+from tests.conftest import MINIMAL_PROJECT
 
 FS = 2000.0
 P0 = 65e3
@@ -232,23 +233,7 @@ def test_filter_passband_stopband_zero_phase():
 
 
 # ---- overrides, bad files, plugins, commands ---------------------------------------------------------------------
-PROJECT = """
-schema_version = 1
-[project]
-name = "t"
-[[line]]
-name = "32 m"
-girder = "pc_box_32m"
-count = 3
-gap_m = 0.1
-settled_pier = 1
-[[fleet]]
-train = "crh380a"
-cars = 1
-speeds_kmh = [300]
-[rules]
-sets = ["tb10621-2014"]
-"""
+PROJECT = MINIMAL_PROJECT + '[rules]\nsets = ["tb10621-2014"]\n'
 
 
 def test_override_applied_and_recorded(tmp_path):
