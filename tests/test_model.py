@@ -42,7 +42,8 @@ def test_rail_newmark_step_equals_dense_solve(epb):
     rhs = f + m @ (4 / dt**2 * u + 4 / dt * ud + udd) + c @ (2 / dt * u + ud)
     expect = np.linalg.solve(k + 4 / dt**2 * m + 2 / dt * c, rhs)
     y = np.zeros_like(u)
-    newmark_rail_solve(u, ud, udd, np.zeros_like(u), y, f, win.mass, win.damping_diag, lower, dinv, dt)
+    f_and_damping = f + c @ (2 / dt * u + ud)  # the caller supplies the (sparse) damping term
+    newmark_rail_solve(u, ud, udd, np.zeros_like(u), y, f_and_damping, win.mass, lower, dinv, dt)
     newmark_rail_update(u, ud, udd, y, dt)
     assert np.max(np.abs(u - expect)) < 1e-12 * np.max(np.abs(expect))
 

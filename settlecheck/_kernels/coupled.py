@@ -67,32 +67,32 @@ def _mass_row(i, n, w, m_band):
 
 
 @jit
-def newmark_rail_solve(u, ud, udd, w, y, fext, m_band, c_diag, lower, dinv, dt):
+def newmark_rail_solve(u, ud, udd, w, y, fext, m_band, lower, dinv, dt):
     """Displacement of one trapezoidal Newmark step of the banded rail system, into ``y``.
 
     Solves (K + 4M/dt^2 + 2C/dt) y = f + M (4u/dt^2 + 4ud/dt + udd) + C (2u/dt + ud) with the
-    factor (lower, dinv); :func:`newmark_rail_update` then updates the state. The window is uniform,
-    so in the interior the mass band is periodic (w row, theta row; 5 non-zeros each) and its
-    coefficients are read once; the substitutions carry the previous rows in registers so only one
-    multiply-add is on the critical path.
+    factor (lower, dinv); ``fext`` must already hold f + C (2u/dt + ud): C is the fastener dampers,
+    sparse, so the caller adds that term where it loops over the fasteners anyway.
+    :func:`newmark_rail_update` then updates the state. The window is uniform, so in the interior the
+    mass band is periodic (w row, theta row; 5 non-zeros each) and its coefficients are read once; the
+    substitutions carry the previous rows in registers so only one multiply-add is on the critical path.
     """
     n = u.shape[0]
     a0 = 4.0 / (dt * dt)
-    a1 = 2.0 / dt
     a2 = 4.0 / dt
     for i in range(n):
         w[i] = a0 * u[i] + a2 * ud[i] + udd[i]
     # RHS: end nodes generic, interior nodes with the periodic coefficients of node 1
     for i in (0, 1, n - 2, n - 1):
-        y[i] = _mass_row(i, n, w, m_band) + c_diag[i] * (a1 * u[i] + ud[i]) + fext[i]
+        y[i] = _mass_row(i, n, w, m_band) + fext[i]
     mw0, mw_tl, mw_tr, mw_w, mw_tr3 = m_band[0, 2], m_band[1, 1], m_band[1, 2], m_band[2, 2], m_band[3, 2]
     mt0, mt_wl, mt_t, mt_wr = m_band[0, 3], m_band[3, 0], m_band[2, 3], m_band[1, 3]
     for j in range(1, n // 2 - 1):
         i = 2 * j
         y[i] = (mw0 * w[i] + mw_w * (w[i - 2] + w[i + 2]) + mw_tl * w[i - 1] + mw_tr * w[i + 1]
-                + mw_tr3 * w[i + 3] + c_diag[i] * (a1 * u[i] + ud[i]) + fext[i])
+                + mw_tr3 * w[i + 3] + fext[i])
         y[i + 1] = (mt0 * w[i + 1] + mt_t * (w[i - 1] + w[i + 3]) + mt_wl * w[i - 2] + mt_wr * w[i + 2]
-                    + mw_tr * w[i] + c_diag[i + 1] * (a1 * u[i + 1] + ud[i + 1]) + fext[i + 1])
+                    + mw_tr * w[i] + fext[i + 1])
     # forward substitution L z = rhs
     l1, l2, l3 = lower[1], lower[2], lower[3]
     for i in range(1, min(3, n)):
@@ -135,7 +135,7 @@ def simulate_kernel(
     # vehicle
     v_mass, v_k, v_c, v_grav, wheel_dof, wheel_offset, hertz_g, p_static, x_veh, v_veh,
     # rail window
-    eff_lower, eff_dinv, m_band, c_diag, elem_len, elems_per_bay, spacing, k_p, c_p, u, ud, udd,
+    eff_lower, eff_dinv, m_band, elem_len, elems_per_bay, spacing, k_p, c_p, u, ud, udd,
     win_x0, win_fast0, resp_cols, resp_half,
     # girders
     fast_girder, fast_phi, g_mass, g_k, g_c, g_mid, q, qd, nz_row, nz_col,
@@ -159,6 +159,7 @@ def simulate_kernel(
     n_fast_win = (n - 2) // (2 * elems_per_bay) + 1
     shift_dofs = 2 * elems_per_bay
     n_fast_total = fast_girder.shape[0]
+    a1 = 2.0 / dt
 
     acc = np.zeros(n_cars * nd)
     acc_prev = np.zeros(n_cars * nd)
@@ -253,8 +254,7 @@ def simulate_kernel(
             shp[w, 3] = elem_len * (-xi2 + xi3)
             elem[w] = e
         # ---- external rail loads: girder motion through the fasteners, wheel loads
-        for i in range(n):
-            fext[i] = 0.0
+        # fext is non-zero only on the fastener w DOFs, and those are all overwritten here
         for k in range(n_fast_win):
             jg = fast0 + k
             g = fast_girder[jg]
@@ -266,9 +266,10 @@ def simulate_kernel(
                     zd += fast_phi[jg, m] * qd_new[g, m]
             zb[k] = z
             zbd[k] = zd
-            fext[k * shift_dofs] += k_p * z + c_p * zd
+            dof = k * shift_dofs
+            fext[dof] = k_p * z + c_p * (zd + a1 * u[dof] + ud[dof])
         # ---- Newmark rail step: fused RHS + forward substitution, then back substitution + update
-        newmark_rail_solve(u, ud, udd, wbuf, y, fext, m_band, c_diag, eff_lower, eff_dinv, dt)
+        newmark_rail_solve(u, ud, udd, wbuf, y, fext, m_band, eff_lower, eff_dinv, dt)
         # ---- contact: implicit with respect to the rail. The rail state just computed is the step without
         # wheel loads; a wheel load P adds P K_eff^-1 N (local, precomputed columns). Each wheel's P solves
         # P = H(z_w - r - z_free - g P) (g = N^T K_eff^-1 N) by safeguarded Newton; wheels are processed in

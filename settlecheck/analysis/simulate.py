@@ -271,7 +271,7 @@ def run(veh: VehicleModel, track: TrackModel, structure: Structure, profile_x0: 
     status = simulate_kernel(
         veh.mass, veh.stiffness, veh.damping, veh.gravity, veh.wheel_dof.astype(np.int64), veh.wheel_offset,
         veh.hertz_g, veh.static_load, xv, np.zeros_like(xv),
-        lower, dinv, win.mass, win.damping_diag, win.element_length, win.elements_per_bay, lf,
+        lower, dinv, win.mass, win.element_length, win.elements_per_bay, lf,
         track.k_p, track.c_p, u, np.zeros_like(u), np.zeros_like(u), win_x0, win_fast0, cols, half,
         structure.fast_girder, structure.fast_phi, m.modal_mass, m.modal_stiffness, m.modal_damping,
         m.midspan_shape, np.zeros_like(m.modal_mass), np.zeros_like(m.modal_mass), nz_row, nz_col,
