@@ -336,22 +336,23 @@ def _run_study(rp, jobs, scheduler, no_cache, method):
     return run_study(rp, jobs=jobs, scheduler=scheduler, use_cache=not no_cache, method=method)
 
 
-def _write_results(study, out: Path, time_histories: bool = True) -> Path:
+def _write_results(study, out: Path) -> dict:
+    """Write results.json and the governing time histories; returns {train: (case, result)} of those runs."""
     from settlecheck.study import governing_time_history
 
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "results.json"
-    path.write_text(json.dumps(study.results, indent=1), encoding="utf-8")
-    if time_histories:
-        for t in study.context.rp.trains:
-            case, res = governing_time_history(study, t.spec.name)
-            if res is None:
-                continue
-            tag = f"governing_{_slug(t.spec.name)}"
-            np.savez_compressed(out / f"{tag}.npz", t=res.t, x_lead=res.x_lead, carbody_acc=res.carbody_acc,
-                                wheel_force=res.wheel_force, girder_disp=res.girder_disp, girder_acc=res.girder_acc,
-                                rail_disp=res.rail_disp, static_load=res.static_load, case=case.label)
-    return path
+    (out / "results.json").write_text(json.dumps(study.results, indent=1), encoding="utf-8")
+    runs = {}
+    for t in study.context.rp.trains:
+        case, res = governing_time_history(study, t.spec.name)
+        if res is None:
+            continue
+        runs[t.spec.name] = (case, res)
+        np.savez_compressed(out / f"governing_{_slug(t.spec.name)}.npz", t=res.t, x_lead=res.x_lead,
+                            carbody_acc=res.carbody_acc, wheel_force=res.wheel_force, girder_disp=res.girder_disp,
+                            girder_acc=res.girder_acc, rail_disp=res.rail_disp, static_load=res.static_load,
+                            case=case.label)
+    return runs
 
 
 def _print_governing(res):
@@ -374,10 +375,10 @@ def run_cmd(project, outdir, jobs, scheduler, no_cache, method):
     """Run the sweep: every critical settlement and the governing threshold -> results.json."""
     rp = _load(project)
     study = _run_study(rp, jobs, scheduler, no_cache, method)
-    path = _write_results(study, Path(outdir))
+    _write_results(study, Path(outdir))
     _print_governing(study.results)
     _print_table(study.results)
-    click.echo(f"wrote {path}")
+    click.echo(f"wrote {Path(outdir) / 'results.json'}")
 
 
 def _print_table(res):
@@ -430,14 +431,13 @@ def report(project, outdir, pdf, jobs, scheduler, no_cache, method):
     """Run the study (or reuse the cache) and write report.html, report.pdf and results.json."""
     from settlecheck.report.context import build_context as report_context
     from settlecheck.report.render import render_html, write_pdf
-    from settlecheck.study import governing_time_history
 
     rp = _load(project)
     study = _run_study(rp, jobs, scheduler, no_cache, method)
     out = Path(outdir)
-    _write_results(study, out)
+    runs = _write_results(study, out)
     g = study.results["governing"]
-    case, res = governing_time_history(study, g["train"]) if g["status"] == "reached" else (None, None)
+    case, res = runs.get(g["train"], (None, None)) if g["status"] == "reached" else (None, None)
     want_pdf = rp.project.report.pdf if pdf is None else pdf
     ctx = report_context(study, case, res)
     html = render_html(ctx)

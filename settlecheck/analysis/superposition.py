@@ -8,8 +8,6 @@ an index only pays for the channels it reads.
 
 from __future__ import annotations
 
-from functools import cached_property
-
 from settlecheck.analysis.simulate import SimulationResult
 
 CHANNELS = ("carbody_acc", "bogie_acc", "wheel_force", "girder_disp", "girder_acc", "rail_disp")
@@ -20,11 +18,33 @@ def unit_response(smooth_ref: SimulationResult, smooth_zero: SimulationResult, d
     return {c: (getattr(smooth_ref, c) - getattr(smooth_zero, c)) / d_ref for c in CHANNELS}
 
 
+class _Mixed:
+    """Descriptor: channel ``name`` of a :class:`Combined` as r0 + d g, computed once on first access."""
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return self
+        value = getattr(obj._base, self.name) + obj._d * obj._g[self.name]
+        obj.__dict__[self.name] = value
+        return value
+
+
 class Combined:
     """A result-like object whose channels are r0 + d g, computed on first access.
 
-    Offers the attributes the indices read (t, x positions, channels, static load, offsets).
+    Offers the attributes the indices read (t, x positions, channels, static load, offsets); channel units
+    as in :class:`SimulationResult`.
     """
+
+    carbody_acc = _Mixed()
+    bogie_acc = _Mixed()
+    wheel_force = _Mixed()
+    girder_disp = _Mixed()
+    girder_acc = _Mixed()
+    rail_disp = _Mixed()
 
     def __init__(self, base: SimulationResult, g: dict, d: float):
         self._base, self._g, self._d = base, g, d
@@ -34,39 +54,6 @@ class Combined:
         self.wheel_offset = base.wheel_offset
         self.car_centre_offset = base.car_centre_offset
         self.speed = base.speed
-
-    def _mix(self, name):
-        return getattr(self._base, name) + self._d * self._g[name]
-
-    @cached_property
-    def carbody_acc(self):
-        """[m/s^2]."""
-        return self._mix("carbody_acc")
-
-    @cached_property
-    def bogie_acc(self):
-        """[m/s^2]."""
-        return self._mix("bogie_acc")
-
-    @cached_property
-    def wheel_force(self):
-        """[N]."""
-        return self._mix("wheel_force")
-
-    @cached_property
-    def girder_disp(self):
-        """[m]."""
-        return self._mix("girder_disp")
-
-    @cached_property
-    def girder_acc(self):
-        """[m/s^2]."""
-        return self._mix("girder_acc")
-
-    @cached_property
-    def rail_disp(self):
-        """[m]."""
-        return self._mix("rail_disp")
 
     wheel_x = SimulationResult.wheel_x
     car_x = SimulationResult.car_x
