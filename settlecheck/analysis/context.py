@@ -22,6 +22,10 @@ PROFILE_DX = 0.025
 """Profile grid spacing [m]: linear interpolation error < 0.1 % at the 2 m wavelength."""
 MAPPING_EXTENSION = 40.0
 """Rigid ground modelled beyond each line end in the settlement mapping [m] (converged, tested)."""
+PROFILE_PAD_MARGIN = 40.0
+"""Smallest window margin the profile and fastener grids are padded for [m]. The grids' extent (and so the
+irregularity samples drawn on them) does not change with the rail window margin below this value: a smaller
+margin shortens the rail window, not the excitation."""
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,7 @@ class PathExtent:
 def study_extent(rp: ResolvedProject, line_end: float, max_train_length: float) -> PathExtent:
     """Extent of the profile and fastener grids for a line."""
     a = rp.project.analysis
-    pad = a.window_margin + 5.0
+    pad = max(a.window_margin, PROFILE_PAD_MARGIN) + 5.0
     return PathExtent(-a.run_in - max_train_length - pad, line_end + a.evaluation_margin + max_train_length + pad)
 
 

@@ -101,18 +101,22 @@ def _zone_mask(x: np.ndarray, zone: tuple[float, float]) -> np.ndarray:
     return (x >= zone[0]) & (x <= zone[1])
 
 
+def _location_columns(a: np.ndarray, location: str) -> np.ndarray:
+    """Car-body channels (n_t, n_channels) of a car-body array (n_t, n_cars, 3) at ``location``."""
+    if location == "centre":
+        return a[:, :, 0]
+    if location == "bogie":
+        return a[:, :, 1:].reshape(a.shape[0], -1)
+    return a.reshape(a.shape[0], -1)
+
+
 def carbody_signals(res, location: str, filt: FilterSpec = FilterSpec()) -> np.ndarray:
     """Car-body floor acceleration (n_t, n_channels) [m/s^2] at ``location``, filtered by ``filt``.
 
     ``"bogie"``: over the front and rear bogie centres (2 channels per car, GB/T 5599 accelerometer
     position); ``"centre"``: car-body centre; ``"worst"``: all three.
     """
-    a = filtered(res, "carbody_acc", filt)
-    if location == "centre":
-        return a[:, :, 0]
-    if location == "bogie":
-        return a[:, :, 1:].reshape(a.shape[0], -1)
-    return a.reshape(a.shape[0], -1)
+    return _location_columns(filtered(res, "carbody_acc", filt), location)
 
 
 def _car_mask(res, zone, location: str) -> np.ndarray:
@@ -121,25 +125,48 @@ def _car_mask(res, zone, location: str) -> np.ndarray:
     return np.repeat(m, reps, axis=1)
 
 
+def select_zone(res, values: np.ndarray, channel: str, zone, location: str = "bogie") -> tuple[np.ndarray, np.ndarray]:
+    """The samples of ``values`` (a ``carbody_acc`` or ``wheel_force`` array of ``res``, possibly filtered)
+    inside the evaluation zone, flattened, and the column of each (car-body channel or wheel).
+
+    The selection is linear, so the samples of r0 + d g are those of r0 plus d times those of g.
+    """
+    if channel == "carbody_acc":
+        sig, mask = _location_columns(values, location), _car_mask(res, zone, location)
+    elif channel == "wheel_force":
+        sig, mask = values, zone_masks(res, zone)[0]
+    else:
+        raise ValueError(f"no zone selection for channel {channel!r}")
+    return sig[mask], np.nonzero(mask)[1]
+
+
+def zone_samples(res, channel: str, zone, filt: FilterSpec = FilterSpec(), location: str = "bogie"):
+    """(samples, columns) of the filtered ``channel`` inside the evaluation zone (see :func:`select_zone`),
+    in the channel's unit. A superposed result selects r0 and g once and returns r0 + d g of the selection."""
+    own = getattr(res, "zone_samples", None)
+    if own is not None:
+        return own(channel, zone, filt, location)
+    return select_zone(res, filtered(res, channel, filt), channel, zone, location)
+
+
 def carbody_acceleration(res, zone, location: str = "bogie", filt: FilterSpec = FilterSpec()) -> float:
     """Peak |a_z| of the car-body floor over the evaluation zone [m/s^2]."""
-    sig = carbody_signals(res, location, filt)
-    mask = _car_mask(res, zone, location)
-    return float(np.max(np.abs(sig), where=mask, initial=0.0))
+    sig, _ = zone_samples(res, "carbody_acc", zone, filt, location)
+    return float(np.max(np.abs(sig), initial=0.0))
 
 
 def wheel_unloading_rate(res, zone, filt: FilterSpec = FilterSpec()) -> float:
     """max over wheels and time of (P0 - P(t)) / P0, positive part only (static-load form) [-]."""
-    p = filtered(res, "wheel_force", filt)
-    rate = (res.static_load[None, :] - p) / res.static_load[None, :]
-    mask = zone_masks(res, zone)[0]
-    return float(max(0.0, np.max(rate, where=mask, initial=0.0)))
+    p, wheel = zone_samples(res, "wheel_force", zone, filt)
+    p0 = res.static_load[wheel]
+    rate = (p0 - p) / p0
+    return float(max(0.0, np.max(rate, initial=0.0)))
 
 
 def wheel_rail_force(res, zone, filt: FilterSpec = FilterSpec()) -> float:
     """Peak wheel-rail vertical force P(t) over the zone [N]."""
-    p = filtered(res, "wheel_force", filt)
-    return float(np.max(p, where=zone_masks(res, zone)[0], initial=0.0))
+    p, _ = zone_samples(res, "wheel_force", zone, filt)
+    return float(np.max(p, initial=0.0))
 
 
 def sperling_frequency_factor(f: np.ndarray, direction: str = "vertical") -> np.ndarray:

@@ -33,6 +33,17 @@ class UnitResponse(dict):
             self.cache[key] = (base, pair)  # the base is kept alive, so its id stays unique
         return self.cache[key][1]
 
+    def zone_pair(self, base: SimulationResult, channel: str, zone, spec, location: str):
+        """(r0 samples, g samples, columns) of the filtered ``channel`` inside the zone (see
+        :func:`settlecheck.analysis.indices.select_zone`), selected once per base run."""
+        key = ("select", id(base), channel, tuple(zone), spec, location)
+        if key not in self.cache:
+            f0, fg = self.filtered_pair(base, channel, spec)
+            a, cols = ix.select_zone(base, f0, channel, zone, location)
+            b, _ = ix.select_zone(base, fg, channel, zone, location)
+            self.cache[key] = (base, (a, b, cols))
+        return self.cache[key][1]
+
     def zone_masks(self, base: SimulationResult, zone) -> tuple[np.ndarray, np.ndarray]:
         """Zone masks of the base run (they do not depend on d)."""
         key = ("zone", id(base), tuple(zone))
@@ -93,6 +104,14 @@ class Combined:
             f0, fg = self._g.filtered_pair(self._base, channel, spec)
             return f0 + self._d * fg
         return ix.apply_filter(getattr(self, channel), ix.sample_rate(self.t), spec)
+
+    def zone_samples(self, channel: str, zone, spec, location: str) -> tuple[np.ndarray, np.ndarray]:
+        """(r0 + d g, columns) of the filtered ``channel``'s samples inside the zone; the selection is made
+        once per base run when g is a :class:`UnitResponse`."""
+        if isinstance(self._g, UnitResponse):
+            a, b, cols = self._g.zone_pair(self._base, channel, zone, spec, location)
+            return a + self._d * b, cols
+        return ix.select_zone(self, self.filtered(channel, spec), channel, zone, location)
 
     def zone_masks(self, zone) -> tuple[np.ndarray, np.ndarray]:
         """Wheel and car zone masks (those of the base run: positions do not depend on d)."""
