@@ -15,8 +15,8 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
    assembly is fused with the forward substitution. This is the rail step *without* wheel loads;
 6. :func:`wheel_rail_contact` -- Hertz contact P = (delta/G) sqrt(delta/G) for delta > 0, else 0, solved
    **implicitly with respect to the rail**: a wheel load P adds P K_eff^-1 N to the free rail step (local,
-   precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by safeguarded
-   Newton; wheels in turn, each seeing the corrections of the ones before it;
+   precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by Newton from
+   an extrapolated warm start (all lanes at once); wheels in turn, each seeing the corrections of the ones before it;
 7. :func:`rail_update` -- Newmark velocity and acceleration update;
 8. :func:`girder_accelerations`, :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
 9. :func:`record` -- block-averaged outputs (a boxcar anti-alias filter before decimation).
@@ -293,7 +293,8 @@ def _hertz_newton(d0, gc, gh, p_warm, p_ref):
     """Contact force P solving P = H(d0 - gc P), H(delta) = (delta/G) sqrt(delta/G) for delta > 0 [N].
 
     Safeguarded Newton (bisection bracket [0, H(d0)]) from the warm start ``p_warm``; converged when the
-    update is below 1e-10 ``p_ref``.
+    update is below 1e-10 ``p_ref``. One wheel; the vertical kernel uses the lane form
+    :func:`_hertz_newton_lanes`.
     """
     if not d0 > 0.0:
         return 0.0
@@ -325,10 +326,47 @@ def _hertz_newton(d0, gc, gh, p_warm, p_ref):
 
 
 @jit
-def wheel_rail_contact(lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, diverge, pl, fail):
+def _hertz_newton_lanes(n_lanes, work, gc, gh, tol):
+    """Contact force P solving P = H(d0 - gc P), H(delta) = (delta/G) sqrt(delta/G) for delta > 0, on every
+    lane [N] (docs/theory.md, 'Wheel–rail contact').
+
+    ``work`` is flat (rows of ``n_lanes``): row 0 holds d0 [m], row 2 the warm start and then P, row 3 is
+    work space. F(P) = P - H(d0 - gc P) is increasing and concave, so Newton from any P >= 0 lands below
+    the root after at most one step and then climbs to it monotonically: no bracket is needed. The update is
+    branch-free over the lanes; a lane stops (keeps its value) once its update is below ``tol``, so its
+    result does not depend on the other lanes.
+    """
+    nl = n_lanes
+    for lane in range(nl):
+        tt = max(work[lane], 0.0) / gh
+        hi = tt * math.sqrt(tt)
+        work[2 * nl + lane] = min(max(work[2 * nl + lane], 0.0), hi)
+        work[3 * nl + lane] = 1.0
+    for _it in range(50):
+        moving = 0.0
+        for lane in range(nl):
+            pw = work[_U(2 * nl + lane)]
+            act = work[_U(3 * nl + lane)]
+            tt = max(work[_U(lane)] - gc * pw, 0.0) / gh
+            sq = math.sqrt(tt)
+            p_new = pw - (pw - tt * sq) / (1.0 + gc * 1.5 * sq / gh)
+            step = abs(p_new - pw) > tol
+            work[_U(2 * nl + lane)] = p_new if act > 0.0 else pw
+            still = 1.0 if step else 0.0
+            work[_U(3 * nl + lane)] = act * still
+            moving += act * still
+        if moving == 0.0:
+            return
+
+
+@jit
+def wheel_rail_contact(
+    lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, force_prev, diverge, pl, fail
+):
     """Wheel-rail forces at t_{n+1}, implicit in the rail (docs/theory.md, 'Wheel–rail contact'); adds each
-    wheel's P K_eff^-1 N to the free rail step ``y``. ``pl`` (4, L) is work space. Returns a status code
-    (``fail`` gets wheel and lane)."""
+    wheel's P K_eff^-1 N to the free rail step ``y``. ``force`` holds the forces of step n on entry and of
+    n+1 on return, ``force_prev`` those of n-1 and then n (the Newton warm start extrapolates them).
+    ``pl`` (8 L, flat) is work space. Returns a status code (``fail`` gets wheel and lane)."""
     n_lanes = len(lanes)
     wheel_dof, wheel_offset, hertz_g, p_static = vehicle[6], vehicle[7], vehicle[8], vehicle[9]
     r_grid, r_x0, r_dx = excitation
@@ -347,24 +385,28 @@ def wheel_rail_contact(lanes, vehicle, excitation, rail_factor, x_lead, elem, sh
             z_free = 0.0
             for k in range(4):
                 z_free += shp[w, k] * y[_U((2 * e + k) * n_lanes + lane)]
-            pl[0, lane] = x_new[_U(wheel_dof[w] * n_lanes + lane)] - z_free
+            pl[lane] = x_new[_U(wheel_dof[w] * n_lanes + lane)] - z_free
         for lane in range(n_lanes):
-            pl[1, lane] = _interp_lane(r_grid, r_x0, r_dx, xw, lane, n_lanes)
+            fw = w * n_lanes + lane
+            pl[lane] -= _interp_lane(r_grid, r_x0, r_dx, xw, lane, n_lanes)
+            # warm start: linear extrapolation of the last two steps' forces
+            pl[2 * n_lanes + lane] = 2.0 * force[fw] - force_prev[fw]
+        _hertz_newton_lanes(n_lanes, pl, gc, hertz_g[w], 1e-10 * p_static[w])
         any_load = False
         for lane in range(n_lanes):
-            d0 = pl[0, lane] - pl[1, lane]
             fw = w * n_lanes + lane
-            pw = _hertz_newton(d0, gc, hertz_g[w], force[fw], p_static[w])
+            pw = pl[2 * n_lanes + lane]
             if not (pw < diverge * p_static[w]):
                 fail[1] = w
                 fail[2] = lane
                 return STATUS_CONTACT_FORCE if pw == pw else STATUS_NON_FINITE
+            force_prev[fw] = force[fw]
             force[fw] = pw
             any_load = any_load or pw > 0.0
         for lane in range(n_lanes):
             pw = force[w * n_lanes + lane]
             for k in range(4):
-                pl[k, lane] = pw * shp[w, k]
+                pl[4 * n_lanes + k * n_lanes + lane] = pw * shp[w, k]
         if any_load:
             for j in range(n_cols):
                 r0, r1, r2, r3 = (
@@ -376,7 +418,13 @@ def wheel_rail_contact(lanes, vehicle, excitation, rail_factor, x_lead, elem, sh
                 row = (base + j) * n_lanes
                 for lane in range(n_lanes):
                     k = _U(row + lane)  # accumulate onto y term by term: one FMA contraction order for any L
-                    y[k] = y[k] + pl[0, lane] * r0 + pl[1, lane] * r1 + pl[2, lane] * r2 + pl[3, lane] * r3
+                    y[k] = (
+                        y[k]
+                        + pl[_U(4 * n_lanes + lane)] * r0
+                        + pl[_U(5 * n_lanes + lane)] * r1
+                        + pl[_U(6 * n_lanes + lane)] * r2
+                        + pl[_U(7 * n_lanes + lane)] * r3
+                    )
     return STATUS_OK
 
 
@@ -568,7 +616,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     qd_new = np.zeros(n_q)
     elem = np.zeros(n_w, dtype=np.int64)
     shp = np.zeros((n_w, 4))
-    pl = np.zeros((4, n_lanes))
+    pl = np.zeros(8 * n_lanes)
 
     # initial accelerations: the wheels carry the contact force of the initial state (zero at static equilibrium)
     if wheel_shape_functions(x_lead0, x0, wheel_offset, elem_len, n, -4, elem, shp) >= 0:
@@ -588,6 +636,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
                 pw = t * math.sqrt(t)
             force[w * n_lanes + lane] = pw
     vehicle_accelerations(lanes, vehicle, x_veh, v_veh, force, acc)
+    force_prev = force.copy()  # the first warm start is the initial force
 
     out_i = 0
     blk = 0
@@ -613,7 +662,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
         rail_free_step(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
         status = wheel_rail_contact(
-            lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, diverge, pl, fail
+            lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, force_prev, diverge, pl, fail
         )
         if status != STATUS_OK:
             fail[0] = step
