@@ -128,7 +128,9 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
         f"(min {best:.3f}) = {med / n_lanes:.3f} s per lane-run"
     )
     out["lane"] = med / n_lanes
-    echo(f"numba={numba.__version__} llvmlite={llvmlite.__version__}")
+    from settlecheck._kernels import NOALIAS
+
+    echo(f"numba={numba.__version__} llvmlite={llvmlite.__version__} noalias={NOALIAS}")
     echo(f"seconds_per_run_2epb_dt1e-4={out[(2, 1e-4)]:.4f}")
     echo(f"seconds_per_run_2epb={out[(2, default.dt)]:.4f}")
     echo(f"seconds_per_run_1epb={out[(1, default.dt)]:.4f}")

@@ -1,4 +1,5 @@
-"""Compiled kernels (private). One JIT policy for all: :data:`jit`.
+"""Compiled kernels (private). One JIT policy for all: :data:`jit` (and :data:`jit_noalias`, the same policy
+with the no-alias promise of the vertical kernel's stages).
 
 Kernels take arrays and scalars, write into preallocated outputs and return status codes; they never
 raise, allocate results for the caller or hold state between calls.
@@ -9,14 +10,72 @@ import contextlib
 import numba
 import numba.core.config
 
-jit = numba.njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, fastmath={"contract"})
-"""The JIT policy: cached to disk, no GIL, numpy error model, bounds checks off, and only the
-``contract`` fast-math flag (fused multiply-add; no reassociation, so results stay deterministic)."""
+JIT_OPTIONS = dict(nogil=True, error_model="numpy", boundscheck=False, fastmath={"contract"})
+"""The JIT policy: no GIL, numpy error model, bounds checks off, and only the ``contract`` fast-math flag (fused
+multiply-add; no reassociation, so results stay deterministic); always cached to disk."""
+
+jit = numba.njit(cache=True, **JIT_OPTIONS)
+"""Compile a kernel with :data:`JIT_OPTIONS`."""
 
 STATUS_OK = 0
 STATUS_NON_FINITE = 1
 STATUS_CONTACT_FORCE = 2
 STATUS_WINDOW = 3
+
+
+def _noalias_dispatcher():
+    """A numba dispatcher class that compiles with the ``noalias`` flag: every pointer argument of the compiled
+    function (so every array's data) is marked ``noalias`` in LLVM. It tells the vectoriser that the arrays a
+    kernel stage reads and writes do not overlap, so the lanes of one row can be packed into one vector
+    instruction. Built from numba internals; returns None where they are not as expected (then
+    :data:`jit_noalias` is plain :data:`jit`)."""
+    try:
+        from numba.core import compiler, cpu
+        from numba.core.registry import CPUDispatcher, CPUTarget, cpu_target
+
+        if "noalias" not in compiler.Flags.options:
+            return None
+
+        class NoAliasOptions(cpu.CPUTargetOptions):
+            def finalize(self, flags, options):
+                super().finalize(flags, options)
+                flags.noalias = True
+
+        class NoAliasTarget(CPUTarget):
+            options = NoAliasOptions
+
+            @property
+            def target_context(self):
+                return cpu_target.target_context
+
+            @property
+            def typing_context(self):
+                return cpu_target.typing_context
+
+        class NoAliasDispatcher(CPUDispatcher):
+            targetdescr = NoAliasTarget("cpu")
+
+        return NoAliasDispatcher
+    except (ImportError, AttributeError, TypeError):
+        return None
+
+
+_NOALIAS_DISPATCHER = _noalias_dispatcher()
+NOALIAS = _NOALIAS_DISPATCHER is not None
+"""Whether this numba version compiles :data:`jit_noalias` kernels with the no-alias flag."""
+
+
+def jit_noalias(fn, cache: bool = True):
+    """Compile ``fn`` with :data:`JIT_OPTIONS` and the promise that no two of its array arguments overlap in
+    memory while one of them is written (every caller must keep it: the kernel's work arrays are separate
+    allocations). Falls back to :data:`jit` where numba offers no such flag (:data:`NOALIAS` is False).
+    ``cache=False`` only for inspecting the compiled code (tests)."""
+    if _NOALIAS_DISPATCHER is None:
+        return numba.njit(cache=cache, **JIT_OPTIONS)(fn)
+    disp = _NOALIAS_DISPATCHER(py_func=fn, locals={}, targetoptions=dict(nopython=True, **JIT_OPTIONS))
+    if cache:
+        disp.enable_caching()
+    return disp
 
 
 @contextlib.contextmanager

@@ -27,6 +27,10 @@ innermost and contiguous (``a[i * L + l]``); ``L`` is the length of the ``lanes`
 constant, so the lane loops are unrolled and vectorised and ``L = 1`` compiles to the single-run code. The
 factorised matrix and the shape functions are read once per step for all lanes. Lanes never mix: lane l
 of an L-lane call computes exactly what a one-lane call with lane l's excitation computes.
+
+No aliasing: every function here is compiled with :func:`settlecheck._kernels.jit_noalias`, so no two array
+arguments of one call may overlap while one of them is written. The driver keeps it (each work array is its
+own allocation); it lets LLVM pack the lanes of a row into vector instructions.
 """
 
 from __future__ import annotations
@@ -35,14 +39,14 @@ import math
 
 import numpy as np
 
-from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS_OK, STATUS_WINDOW, jit
+from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS_OK, STATUS_WINDOW, jit_noalias
 
 _U = np.uint64
 """Flat indices into lane arrays are cast to unsigned: they are never negative, and numba then drops the
 negative-index wraparound that would hide the consecutive lane addresses from the vectoriser."""
 
 
-@jit
+@jit_noalias
 def banded_ldl_factor(band, lower, dinv):
     """LDL^T of a banded SPD matrix (upper storage band[d, i] = A[i, i+d]) into lower, dinv."""
     n = band.shape[1]
@@ -64,7 +68,7 @@ def banded_ldl_factor(band, lower, dinv):
     return 0
 
 
-@jit
+@jit_noalias
 def newmark_coefficients(dt, gamma, beta):
     """Newmark constants (a0, a1, a2, a3, c1, c2, c3) for step ``dt`` [s] (docs/theory.md, 'Time integration').
 
@@ -81,7 +85,7 @@ def newmark_coefficients(dt, gamma, beta):
     return a0, a1, a2, a3, a1, c2, c3
 
 
-@jit
+@jit_noalias
 def _interp_lane(grid, x0, dx, x, lane, n_lanes):
     """Linear interpolation of lane ``lane`` of a uniform grid stored (n_x, n_lanes) flat, clamped at the ends."""
     n = grid.shape[0] // n_lanes
@@ -96,7 +100,7 @@ def _interp_lane(grid, x0, dx, x, lane, n_lanes):
     return g0 + f * (grid[_U((j + 1) * n_lanes + lane)] - g0)
 
 
-@jit
+@jit_noalias
 def _mass_row(i, n, w, m_band, lane, n_lanes):
     """(M w)_i of one lane from the banded mass, guarded for the first and last rows."""
     s = m_band[0, i] * w[i * n_lanes + lane]
@@ -108,7 +112,7 @@ def _mass_row(i, n, w, m_band, lane, n_lanes):
     return s
 
 
-@jit
+@jit_noalias
 def shift_window(lanes, u, ud, udd, shift_dofs):
     """Shift the rail state by ``shift_dofs`` DOFs towards the rear; the entering nodes start at rest."""
     n_lanes = len(lanes)
@@ -124,7 +128,7 @@ def shift_window(lanes, u, ud, udd, shift_dofs):
         udd[i] = 0.0
 
 
-@jit
+@jit_noalias
 def zhai_predict(x, v, a, a_prev, psi, dt, x_new, v_new):
     """Zhai's explicit predictor (docs/theory.md, 'Time integration'), elementwise on flat arrays:
     X+ = X + V dt + (1/2 + psi) A dt^2 - psi A- dt^2, V+ = V + (1 + psi) A dt - psi A- dt."""
@@ -133,7 +137,7 @@ def zhai_predict(x, v, a, a_prev, psi, dt, x_new, v_new):
         v_new[i] = v[i] + ((1.0 + psi) * a[i] - psi * a_prev[i]) * dt
 
 
-@jit
+@jit_noalias
 def wheel_shape_functions(x_lead, x0, wheel_offset, elem_len, n_dof, resp_half, elem, shp):
     """Element and Hermite shape functions (w1, theta1, w2, theta2) under each wheel at t_{n+1}.
 
@@ -155,7 +159,7 @@ def wheel_shape_functions(x_lead, x0, wheel_offset, elem_len, n_dof, resp_half, 
     return -1
 
 
-@jit
+@jit_noalias
 def fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext):
     """Girder motion under each window fastener (zb, zbd) and the rail load it gives, with the fastener part
     of the Newmark damping predictor: fext = k_p z_b + c_p (zd_b + c1 u + c2 ud + c3 udd) on the fastener
@@ -185,7 +189,7 @@ def fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, 
             fext[r] = k_p * zb[s] + c_p * (zbd[s] + c1 * u[r] + c2 * ud[r] + c3 * udd[r])
 
 
-@jit
+@jit_noalias
 def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
     """Displacement of one Newmark step of the banded rail without wheel loads, into ``y``
     (docs/theory.md, 'Rail and fasteners', 'Time integration').
@@ -276,7 +280,7 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
                 )
 
 
-@jit
+@jit_noalias
 def rail_update(u, ud, udd, y, dt, gamma, nm):
     """Newmark state update from the new displacement ``y``, in place (flat arrays, any lane layout)."""
     a0, a2, a3 = nm[0], nm[2], nm[3]
@@ -288,7 +292,7 @@ def rail_update(u, ud, udd, y, dt, gamma, nm):
         u[i] = x
 
 
-@jit
+@jit_noalias
 def _hertz_newton(d0, gc, gh, p_warm, p_ref):
     """Contact force P solving P = H(d0 - gc P), H(delta) = (delta/G) sqrt(delta/G) for delta > 0 [N].
 
@@ -325,7 +329,7 @@ def _hertz_newton(d0, gc, gh, p_warm, p_ref):
     return pw
 
 
-@jit
+@jit_noalias
 def _hertz_newton_lanes(n_lanes, work, gc, gh, tol):
     """Contact force P solving P = H(d0 - gc P), H(delta) = (delta/G) sqrt(delta/G) for delta > 0, on every
     lane [N] (docs/theory.md, 'Wheel–rail contact').
@@ -359,7 +363,7 @@ def _hertz_newton_lanes(n_lanes, work, gc, gh, tol):
             return
 
 
-@jit
+@jit_noalias
 def wheel_rail_contact(
     lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, force_prev, diverge, pl, fail
 ):
@@ -428,7 +432,7 @@ def wheel_rail_contact(
     return STATUS_OK
 
 
-@jit
+@jit_noalias
 def girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd):
     """Modal accelerations at t_{n+1} from the fastener forces k_p (u - z_b) + c_p (ud - zd_b) on the girders
     (docs/theory.md, 'Girders'); ``qdd`` receives them, ``modal_f`` is work space."""
@@ -457,7 +461,7 @@ def girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb,
                 qdd[r] = (modal_f[r] - g_c[g, m] * qd_new[r] - g_k[g, m] * q_new[r]) / g_mass[g, m]
 
 
-@jit
+@jit_noalias
 def vehicle_accelerations(lanes, vehicle, x_new, v_new, force, acc):
     """Vehicle accelerations M^-1 (F_g - K X - C V - P) at t_{n+1} (docs/theory.md, 'Vehicle model'),
     over the non-zero pattern (nz_row, nz_col) of the suspension matrices."""
@@ -495,7 +499,7 @@ def vehicle_accelerations(lanes, vehicle, x_new, v_new, force, acc):
                 acc[(c * nd + i) * n_lanes + lane] *= inv
 
 
-@jit
+@jit_noalias
 def record(lanes, vehicle, girders, acc, force, q, qdd, u, elem, shp, out_i, outputs):
     """Add the current values of the output channels to block ``out_i`` (docs/theory.md, 'Indices').
 
@@ -536,7 +540,7 @@ def record(lanes, vehicle, girders, acc, force, q, qdd, u, elem, shp, out_i, out
         out_rail[out_i, lane] += zr
 
 
-@jit
+@jit_noalias
 def _scale_block(outputs, out_i, inv):
     """Divide block ``out_i`` of every output channel by its number of samples (``inv`` = 1 / count)."""
     for a in (outputs[0], outputs[1], outputs[3]):
@@ -548,7 +552,7 @@ def _scale_block(outputs, out_i, inv):
             a[i] *= inv
 
 
-@jit
+@jit_noalias
 def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail):
     """Run ``n_steps`` steps of ``L = len(lanes)`` coupled runs; block-averaged outputs every ``dec`` steps.
 
