@@ -20,9 +20,7 @@ import math
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from settlecheck.cli import main
 from settlecheck.config import library, project, sections
 from settlecheck.errors import InputError
 from settlecheck.excitation import geometry as G
@@ -206,7 +204,7 @@ def test_no_sections_is_the_fastener_everywhere():
     assert rp.stacks == ()
     (one,) = sections.stacks_of(rp)
     assert one.n_layers == 1 and one.layers[0].stiffness == rp.fastener.stiffness
-    sections.require_single_layer(rp)  # accepted
+    sections.require_uniform_pad(rp)  # accepted
     geom = G.line_geometry(rp.lines[0].girders, 0.1)
     x = np.linspace(-10, 200, 7)
     assert sections.stack_index((), geom, x).tolist() == [0] * 7
@@ -305,19 +303,20 @@ def test_overlap_and_gap_are_reported_on_every_line():
         _resolve(two_lines + extra)
 
 
-# --- refusal until the kernel carries stacks ----------------------------------------------------------------
+# --- the time integration needs one rail pad along the line -----------------------------------------------
 
 
-def test_multi_layer_stack_is_refused_by_build_context():
+def test_multi_layer_stacks_are_accepted_by_build_context():
     from settlecheck.analysis.context import build_context
 
     rp = _resolve(MINIMAL_PROJECT + SECTIONS)
-    with pytest.raises(InputError, match="layered track dynamics is not available yet") as e:
-        build_context(rp)
-    assert e.value.key == "track.section[0].stack" and e.value.exit_code == 2
+    build_context(rp)  # layered stacks with one pad: accepted
+    assert sections.rail_pad(rp) == (EMB.layers[0].stiffness, EMB.layers[0].damping)
 
 
-def test_one_layer_stack_other_than_fastener_is_refused(tmp_path):
+def test_stacks_with_different_pads_are_refused(tmp_path):
+    from settlecheck.analysis.context import build_context
+
     one = tmp_path / "stiff.toml"
     import tomli_w
 
@@ -326,21 +325,11 @@ def test_one_layer_stack_other_than_fastener_is_refused(tmp_path):
     same.write_text(tomli_w.dumps(_stack_dict([{"name": "pad", "stiffness_MN_per_m": 60, "damping_kNs_per_m": 75}])))
     text = MINIMAL_PROJECT + '[[track.section]]\nregion = "approach"\nstack = "same.toml"\n'
     text += '[[track.section]]\nfrom_m = 0.0\nstack = "{}"\n'
-    sections.require_single_layer(_resolve(text.format("same.toml"), tmp_path))
-    with pytest.raises(InputError, match="differs from the track fastener") as e:
-        sections.require_single_layer(_resolve(text.format("stiff.toml"), tmp_path))
-    assert e.value.key == "track.section[1].stack"
-
-
-def test_cli_validate_and_run_refuse_transition_sample_with_one_message(tmp_path):
-    sample = SAMPLES / "transition.toml"
-    rp = project.load_project(sample)  # the schema, the sections and the stacks are valid ...
-    assert len(rp.stacks) >= 2
-    v = CliRunner().invoke(main, ["validate", str(sample)])
-    r = CliRunner().invoke(main, ["run", str(sample), "-o", str(tmp_path / "o")])
-    # ... but the layered dynamics is refused, by validate and run alike
-    assert v.exit_code == r.exit_code == 2 and "not available yet" in r.output
-    assert v.output.strip() == r.output.strip()
+    sections.require_uniform_pad(_resolve(text.format("same.toml"), tmp_path))
+    with pytest.raises(InputError, match="one rail pad along the line") as e:
+        build_context(_resolve(text.format("stiff.toml"), tmp_path))
+    assert e.value.key == "track.section[1].stack" and e.value.exit_code == 2
+    assert "80 MN/m" in str(e.value) and "60 MN/m" in str(e.value)
 
 
 # --- settlement mapping with stacks --------------------------------------------------------------------------

@@ -37,6 +37,9 @@ import numpy as np
 
 from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS_OK, STATUS_WINDOW, jit
 
+MAX_SUPPORT_MASSES = 2
+"""Lumped masses per support stack (three layers) [-]; the support state holds this many per window fastener."""
+
 _U = np.uint64
 """Flat indices into lane arrays are cast to unsigned: they are never negative, and numba then drops the
 negative-index wraparound that would hide the consecutive lane addresses from the vectoriser."""
@@ -410,6 +413,150 @@ def girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb,
 
 
 @jit
+def shift_supports(lanes, zs, zsd, zsdd):
+    """Shift the support-mass state by one fastener towards the rear, with the rail window; the entering
+    support starts at rest in the unloaded state (z = zd = zdd = 0), like the entering rail nodes."""
+    n_lanes = len(lanes)
+    ns = MAX_SUPPORT_MASSES * n_lanes
+    n = zs.shape[0]
+    for i in range(n - ns):
+        zs[i] = zs[i + ns]
+        zsd[i] = zsd[i + ns]
+        zsdd[i] = zsdd[i + ns]
+    for i in range(n - ns, n):
+        zs[i] = 0.0
+        zsd[i] = 0.0
+        zsdd[i] = 0.0
+
+
+@jit
+def support_step(
+    lanes, girders, supports, fast0, shift_dofs, k_p, c_p, nm, dt, u, ud, udd, q_new, qd_new, zb, zbd, fext
+):
+    """Support stacks under the window fasteners: girder motion under each fastener (zb, zbd), one Newmark step
+    of the lumped support masses, and the rail load of the pad (docs/theory.md, 'Support stacks').
+
+    The masses of one stack form a chain (pad, mass 0, layer 1, mass 1, layer 2) on the girder or the ground;
+    each step solves their Newmark equations implicitly with the precomputed inverse of the effective matrix
+    of the stack (``supports[5]``), the girder under the stack at its predicted state, and the rail at the
+    fastener at the first-order predictor u + dt ud, ud + dt udd (a partitioned step: the rail then sees the
+    top mass as it sees the girder on a one-layer support). A stack without masses is the one-layer path:
+    the pad rests on the girder. fext = k_p z_top + c_p (zd_top + c1 u + c2 ud + c3 udd) on the fastener w DOFs
+    (k_p, c_p: the pad of every stack).
+    """
+    n_lanes = len(lanes)
+    fast_girder, fast_phi = girders[0], girders[1]
+    fast_stack, st_nm, st_mass, st_k, st_c, st_dinv, zs, zsd, zsdd = supports
+    n_m = fast_phi.shape[1]
+    a0, a2, a3, c1, c2, c3 = nm[0], nm[2], nm[3], nm[4], nm[5], nm[6]
+    gamma_dt = nm[1] * (1.0 / nm[2]) * dt  # gamma dt (a1 / a2 = gamma)
+    for k in range(zb.shape[0] // n_lanes):
+        jg = fast0 + k
+        g = fast_girder[jg]
+        s = fast_stack[jg]
+        nms = st_nm[s]
+        kl = k * n_lanes
+        for lane in range(n_lanes):
+            zb[_U(kl + lane)] = 0.0
+            zbd[_U(kl + lane)] = 0.0
+        if g >= 0:
+            for m in range(n_m):
+                ph = fast_phi[jg, m]
+                row = (g * n_m + m) * n_lanes
+                for lane in range(n_lanes):
+                    zb[_U(kl + lane)] += ph * q_new[_U(row + lane)]
+                    zbd[_U(kl + lane)] += ph * qd_new[_U(row + lane)]
+        dof = k * shift_dofs * n_lanes
+        sb = k * MAX_SUPPORT_MASSES * n_lanes
+        for lane in range(n_lanes):
+            r = _U(dof + lane)
+            b = _U(kl + lane)
+            if nms == 0:
+                z_top = zb[b]
+                zd_top = zbd[b]
+            else:
+                up = u[r] + dt * ud[r]
+                upd = ud[r] + dt * udd[r]
+                rhs0 = 0.0
+                rhs1 = 0.0
+                for i in range(nms):
+                    j = _U(sb + i * n_lanes + lane)
+                    w_i = st_mass[s, i] * (a0 * zs[j] + a2 * zsd[j] + a3 * zsdd[j])
+                    h_i = c1 * zs[j] + c2 * zsd[j] + c3 * zsdd[j]
+                    if i == 0:
+                        rhs0 += w_i + (st_c[s, 0] + st_c[s, 1]) * h_i
+                        rhs1 -= st_c[s, 1] * h_i
+                    else:
+                        rhs1 += w_i + (st_c[s, 1] + st_c[s, 2]) * h_i
+                        rhs0 -= st_c[s, 1] * h_i
+                rhs0 += st_k[s, 0] * up + st_c[s, 0] * upd
+                if nms == 1:
+                    rhs0 += st_k[s, 1] * zb[b] + st_c[s, 1] * zbd[b]
+                    rhs1 = 0.0
+                else:
+                    rhs1 += st_k[s, 2] * zb[b] + st_c[s, 2] * zbd[b]
+                for i in range(nms):
+                    j = _U(sb + i * n_lanes + lane)
+                    x = st_dinv[s, i, 0] * rhs0 + st_dinv[s, i, 1] * rhs1
+                    a_new = a0 * (x - zs[j]) - a2 * zsd[j] - a3 * zsdd[j]
+                    zsd[j] += (dt - gamma_dt) * zsdd[j] + gamma_dt * a_new
+                    zsdd[j] = a_new
+                    zs[j] = x
+                z_top = zs[_U(sb + lane)]
+                zd_top = zsd[_U(sb + lane)]
+            fext[r] = k_p * z_top + c_p * (zd_top + c1 * u[r] + c2 * ud[r] + c3 * udd[r])
+
+
+@jit
+def support_girder_accelerations(
+    lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd
+):
+    """Modal accelerations at t_{n+1} from the forces of the lowest stack layers on the girders,
+    k_L (z_low - z_b) + c_L (zd_low - zd_b), z_low the lowest support mass (the rail on a one-layer support;
+    docs/theory.md, 'Support stacks'); ``qdd`` receives them, ``modal_f`` is work space."""
+    n_lanes = len(lanes)
+    fast_girder, fast_phi, g_mass, g_k, g_c = girders[0], girders[1], girders[2], girders[3], girders[4]
+    fast_stack, st_nm, st_k, st_c, zs, zsd = (
+        supports[0],
+        supports[1],
+        supports[3],
+        supports[4],
+        supports[6],
+        supports[7],
+    )
+    n_m = fast_phi.shape[1]
+    modal_f[:] = 0.0
+    for k in range(zb.shape[0] // n_lanes):
+        jg = fast0 + k
+        g = fast_girder[jg]
+        if g >= 0:
+            s = fast_stack[jg]
+            nms = st_nm[s]
+            k_l, c_l = st_k[s, nms], st_c[s, nms]
+            dof = k * shift_dofs * n_lanes
+            sb = (k * MAX_SUPPORT_MASSES + nms - 1) * n_lanes
+            for m in range(n_m):
+                ph = fast_phi[jg, m]
+                row = (g * n_m + m) * n_lanes
+                for lane in range(n_lanes):
+                    s_b = _U(k * n_lanes + lane)
+                    if nms == 0:
+                        z_low = u[_U(dof + lane)]
+                        zd_low = ud[_U(dof + lane)]
+                    else:
+                        z_low = zs[_U(sb + lane)]
+                        zd_low = zsd[_U(sb + lane)]
+                    modal_f[_U(row + lane)] += ph * (k_l * (z_low - zb[s_b]) + c_l * (zd_low - zbd[s_b]))
+    n_g = g_mass.shape[0]
+    for g in range(n_g):
+        for m in range(n_m):
+            row = (g * n_m + m) * n_lanes
+            for lane in range(n_lanes):
+                r = _U(row + lane)
+                qdd[r] = (modal_f[r] - g_c[g, m] * qd_new[r] - g_k[g, m] * q_new[r]) / g_mass[g, m]
+
+
+@jit
 def vehicle_accelerations(lanes, vehicle, x_new, v_new, force, acc):
     """Vehicle accelerations M^-1 (F_g - K X - C V - P) at t_{n+1} (docs/theory.md, 'Vehicle model'),
     over the non-zero pattern (nz_row, nz_col) of the suspension matrices."""
@@ -501,7 +648,7 @@ def _scale_block(outputs, out_i, inv):
 
 
 @jit
-def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail):
+def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail, supports):
     """Run ``n_steps`` steps of ``L = len(lanes)`` coupled runs; block-averaged outputs every ``dec`` steps.
 
     Units: SI throughout (m, s, kg, N). Arguments are grouped tuples (flat per-run arrays have the lane
@@ -519,6 +666,12 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     * ``state`` = (x_veh, v_veh, u, ud, udd, q, qd), updated in place;
     * ``outputs`` = (out_acc (n_out, n_cars, 2, L), out_bogie (n_out, n_cars, 2, L), out_force
       (n_out, n_wheels, L), out_girder (n_out, n_girders, 2, L), out_rail (n_out, L)).
+
+    * ``supports`` = (stack index per global fastener, masses per stack (n_st,), lumped masses (n_st, 2) [kg],
+      layer stiffnesses (n_st, 3) [N/m] and dampings (n_st, 3) [N s/m] from the pad down, inverse Newmark
+      effective matrices (n_st, 2, 2) [m/N], support state z, zd, zdd (n_fast_win * 2 * L) [m, m/s, m/s^2]
+      updated in place); with no stack carrying a mass the one-layer stages run (:func:`fastener_loads`,
+      :func:`girder_accelerations`) and the support state is not touched.
 
     ``fail`` receives (step, wheel, lane) on failure. Returns a status code.
     """
@@ -547,6 +700,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     shift_dofs = 2 * elems_per_bay
     n_fast_total = fast_girder.shape[0]
     nm = newmark_coefficients(dt, gamma, beta)
+    layered = supports[1].shape[0] > 0 and supports[1].max() > 0
 
     acc = np.zeros(n_v)
     acc_prev = np.zeros(n_v)
@@ -597,6 +751,8 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         x_lead = x_lead0 + speed * (step + 1) * dt
         while x_lead - x0 > lead_window_offset + spacing:
             shift_window(lanes, u, ud, udd, shift_dofs)
+            if layered:
+                shift_supports(lanes, supports[6], supports[7], supports[8])
             x0 += spacing
             fast0 += 1
         if fast0 + n_fast_win > n_fast_total or fast0 < 0:
@@ -610,7 +766,12 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             fail[0] = step
             fail[1] = w_out
             return STATUS_WINDOW
-        fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
+        if layered:
+            support_step(
+                lanes, girders, supports, fast0, shift_dofs, k_p, c_p, nm, dt, u, ud, udd, q_new, qd_new, zb, zbd, fext
+            )
+        else:
+            fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
         rail_free_step(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
         status = wheel_rail_contact(
             lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, diverge, pl, fail
@@ -620,7 +781,14 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             return status
         rail_update(u, ud, udd, y, dt, gamma, nm)
         qdd_prev[:] = qdd
-        girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd)
+        if layered:
+            support_girder_accelerations(
+                lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd
+            )
+        else:
+            girder_accelerations(
+                lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd
+            )
         q[:] = q_new
         qd[:] = qd_new
         acc_prev[:] = acc

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import Numerics, SimulationResult, Structure, TrackModel, run_lanes
-from settlecheck.model.coupled import structure_on_grid, track_model
+from settlecheck.config.sections import rail_pad, stack_index, stacks_of
+from settlecheck.model.coupled import SupportStacks, structure_on_grid, support_stacks
 from settlecheck.units import to_kmh, to_mm
 
 
@@ -63,8 +64,11 @@ def numerics_of(ctx: StudyContext) -> Numerics:
 
 
 def track_of(ctx: StudyContext) -> TrackModel:
-    """Rail and fastener of the project (one rail)."""
-    return track_model(ctx.rp.rail, ctx.rp.fastener)
+    """Rail and rail pad of the project (one rail): the track fastener, or with track sections the common top
+    layer of their stacks (:func:`settlecheck.config.sections.require_uniform_pad`)."""
+    k_p, c_p = rail_pad(ctx.rp)
+    r = ctx.rp.rail
+    return TrackModel(r.bending_stiffness, r.mass_per_length, k_p, c_p, ctx.rp.fastener.spacing)
 
 
 def structure_of(lc: LineContext) -> Structure:
@@ -72,6 +76,16 @@ def structure_of(lc: LineContext) -> Structure:
     if "structure" not in lc._cache:
         lc._cache["structure"] = structure_on_grid(lc.geom, lc.line.girders, lc.fastener_grid[0])
     return lc._cache["structure"]
+
+
+def supports_of(lc: LineContext) -> SupportStacks | None:
+    """Support stacks of a line on its fastener grid (built once per line); None without track sections."""
+    if not lc.rp.project.track.sections:
+        return None
+    if "supports" not in lc._cache:
+        idx = stack_index(lc.rp.project.track.sections, lc.geom, lc.fastener_grid[0])
+        lc._cache["supports"] = support_stacks(stacks_of(lc.rp), idx)
+    return lc._cache["supports"]
 
 
 def evaluation_zone(lc: LineContext) -> tuple[float, float]:
@@ -112,4 +126,5 @@ def run_cases(ctx: StudyContext, cases: Sequence[Case]) -> list[SimulationResult
         duration,
         numerics_of(ctx),
         [c.label for c in cases],
+        supports_of(lc),
     )

@@ -14,7 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from settlecheck.config.project import ResolvedLine, ResolvedProject
-from settlecheck.config.sections import require_single_layer, series_stiffness_at
+from settlecheck.config.sections import require_uniform_pad, series_stiffness_at
 from settlecheck.excitation import defects, geometry, irregularity, mapping
 from settlecheck.model import girder, vehicle
 
@@ -174,7 +174,7 @@ class StudyContext:
 
 def build_context(rp: ResolvedProject) -> StudyContext:
     """Build the study context of a resolved project (lazy: heavy arrays are computed on first use)."""
-    require_single_layer(rp)
+    require_uniform_pad(rp)
     profile = rp.project.track.wheel_profile
     vehicles = {t.spec.name: vehicle.train_model(t.vehicle.car_sequence(t.spec.cars), profile) for t in rp.trains}
     longest = max(v.length for v in vehicles.values())

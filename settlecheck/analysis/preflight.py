@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from settlecheck.analysis.cases import evaluation_zone, numerics_of, track_of
+from settlecheck.analysis.cases import evaluation_zone, numerics_of, structure_of, supports_of, track_of
 from settlecheck.analysis.context import PROFILE_DX, StudyContext, build_context
-from settlecheck.analysis.simulate import check_stability
+from settlecheck.analysis.simulate import check_stability, check_supports
 from settlecheck.config.project import ResolvedProject
 from settlecheck.config.variants import affected_trains
 from settlecheck.errors import InputError, NumericalError
@@ -143,6 +143,16 @@ def check_numerics(ctx: StudyContext) -> None:
                 ctx.rp.file,
                 "analysis",
                 f"dt_s = {a.dt:g}, elements_per_bay = {a.elements_per_bay} refused for train {name}: {exc}",
+            ) from None
+    for lc in ctx.lines.values():
+        sup = supports_of(lc)
+        if sup is None:
+            continue
+        try:
+            check_supports(numerics, track, sup, structure_of(lc))
+        except NumericalError as exc:
+            raise InputError(
+                ctx.rp.file, "analysis.dt_s", f"value {a.dt:g} refused on line {lc.line.spec.name!r}: {exc}"
             ) from None
 
 

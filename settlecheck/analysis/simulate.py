@@ -21,11 +21,16 @@ from settlecheck.model import rail as railmod
 from settlecheck.model.coupled import (
     Numerics,
     Structure,
+    SupportStacks,
     TrackModel,
     effective_rail_matrix,
+    one_layer_supports,
     response_columns,
     static_rail,
+    static_rail_on_seats,
+    static_supports,
     static_vehicle,
+    support_newmark_inverse,
     suspension_pattern,
     window_layout,
 )
@@ -48,6 +53,12 @@ DISSIPATIVE_GAMMA = 0.505
 DISSIPATIVE_DT_LIMIT = 5e-4
 """Largest accepted time step [s] with gamma >= :data:`DISSIPATIVE_GAMMA` and beta = (gamma + 1/2)^2 / 4:
 measured stable up to 5e-4 s on both meshes at 250-350 km/h; not tested beyond."""
+
+SUPPORT_COUPLING_LIMIT = 1.0
+"""Largest accepted dt sqrt(k_pad / m) [-] for the lightest support mass m under the rail pad k_pad: the
+support masses are implicit in their own layers, the pad couples them to the rail partitioned (rail at its
+first-order predictor; docs/theory.md, 'Support stacks'). 0.36 for the 125.5 kg half sleeper on a 65 MN/m pad
+at 5e-4 s."""
 
 LANE_COUNTS = (1, 4, 8)
 """Lane counts the kernel is compiled for; a call with other counts is split and padded to these."""
@@ -145,6 +156,33 @@ def check_stability(numerics: Numerics, track: TrackModel, veh: VehicleModel) ->
         )
 
 
+def check_supports(numerics: Numerics, track: TrackModel, supports: SupportStacks, structure: Structure) -> None:
+    """Refuse support stacks the kernel cannot carry (docs/theory.md, 'Support stacks'): a stack index per
+    global fastener, a rail pad equal to the track's k_p, c_p in every stack (the rail matrix is factorised
+    with it), and dt sqrt(k_pad / m) <= :data:`SUPPORT_COUPLING_LIMIT` for the mass under the pad."""
+    if supports.fast_stack.shape != structure.fast_girder.shape:
+        raise ValueError("support stacks: one stack index per global fastener")
+    k_pad, c_pad = supports.pad
+    bad = np.nonzero(
+        (np.abs(k_pad - track.k_p) > 1e-9 * track.k_p) | (np.abs(c_pad - track.c_p) > 1e-9 * max(track.c_p, 1.0))
+    )[0]
+    if bad.size:
+        s = int(bad[0])
+        raise NumericalError(
+            f"support stack {supports.ids[s]!r}: rail pad k = {k_pad[s]:.6g} N/m, c = {c_pad[s]:.6g} N s/m differs "
+            f"from the rail's k_p = {track.k_p:.6g} N/m, c_p = {track.c_p:.6g} N s/m; every stack needs the same pad"
+        )
+    for s in np.nonzero(supports.n_masses > 0)[0]:
+        m0 = float(supports.mass[s, 0])
+        om = numerics.dt * math.sqrt(k_pad[s] / m0)
+        if om > SUPPORT_COUPLING_LIMIT:
+            raise NumericalError(
+                f"unstable configuration: support mass {m0:g} kg of stack {supports.ids[s]!r} under the pad "
+                f"k = {k_pad[s]:.3g} N/m gives dt*sqrt(k/m) = {om:.2f} > {SUPPORT_COUPLING_LIMIT} for the partitioned "
+                f"rail-support step; use dt_s <= {SUPPORT_COUPLING_LIMIT / om * numerics.dt:.2g} s"
+            )
+
+
 @functools.lru_cache(maxsize=16)
 def _factor(ei, m, k_p, c_p, spacing, epb, n_bays, dt, gamma=0.5, beta=0.25):
     """Rail window, its factorised effective matrix (lower, dinv) and the contact response columns (cached:
@@ -231,14 +269,20 @@ def run_lanes(
     duration: float,
     numerics: Numerics = Numerics(),
     labels: Sequence[str] | None = None,
+    supports: SupportStacks | None = None,
 ) -> list[SimulationResult]:
     """Run the coupled model for several excitations at once (lanes); same parameters as :func:`run` but a
     sequence of profiles (each on the grid ``profile_x0``, ``profile_dx`` [m]) and of labels. Every result
-    equals that of :func:`run` with its profile (to rounding, tested to 1e-12 relative)."""
+    equals that of :func:`run` with its profile (to rounding, tested to 1e-12 relative).
+
+    ``supports`` are the support stacks on the fastener grid of ``structure``
+    (:func:`settlecheck.model.coupled.support_stacks`); None is the one-layer fastener ``track`` everywhere."""
     labels = list(labels) if labels is not None else [""] * len(profiles)
     if len(labels) != len(profiles):
         raise ValueError("one label per profile")
     check_stability(numerics, track, veh)
+    sup = supports if supports is not None else one_layer_supports(len(structure.fast_x), track.k_p, track.c_p)
+    check_supports(numerics, track, sup, structure)
     lf = track.spacing
     try:
         lay = window_layout(veh, lf, structure, numerics, speed, x_lead0, duration)
@@ -256,7 +300,14 @@ def run_lanes(
         numerics.rail_gamma,
         numerics.rail_beta,
     )
-    u_static, zr = static_rail(veh, win, lay.x0, x_lead0)
+    fw = sup.fast_stack[lay.fast0 : lay.fast0 + lay.n_bays + 1]
+    if sup.layered:
+        u_static, zr = static_rail_on_seats(veh, win, lay.x0, x_lead0, track.k_p, sup.series_stiffness[fw])
+        z_sup = static_supports(sup, u_static[:: 2 * win.elements_per_bay], fw).ravel()
+    else:
+        u_static, zr = static_rail(veh, win, lay.x0, x_lead0)
+        z_sup = np.zeros(0)
+    sup_inv = support_newmark_inverse(sup, numerics.dt, numerics.rail_gamma, numerics.rail_beta)
     nz_row, nz_col = suspension_pattern(veh)
     vehicle = (
         veh.mass,
@@ -331,10 +382,21 @@ def run_lanes(
             np.zeros((n_out, n_lanes)),
         )
         fail = np.zeros(3, dtype=np.int64)
+        supports_k = (
+            sup.fast_stack,
+            sup.n_masses,
+            sup.mass,
+            sup.k,
+            sup.c,
+            sup_inv,
+            np.repeat(z_sup, n_lanes),
+            np.zeros(z_sup.size * n_lanes),
+            np.zeros(z_sup.size * n_lanes),
+        )
         excitation = (prof.ravel(), float(profile_x0), float(profile_dx))
         with slp_vectorize():
             status = simulate_kernel(
-                (0,) * n_lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail
+                (0,) * n_lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail, supports_k
             )
         if status != STATUS_OK:
             _raise_diverged(status, fail, numerics, labels[idx[int(fail[2])]])

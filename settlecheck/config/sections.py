@@ -172,38 +172,39 @@ def series_stiffness_at(rp, geom, x: np.ndarray):
     return k[stack_index(rp.project.track.sections, geom, x)]
 
 
-def require_single_layer(rp) -> None:
-    """Refuse a project the time integration cannot represent yet: a section with a multi-layer stack, or with
-    a one-layer stack other than the track fastener.
+def rail_pad(rp) -> tuple[float, float]:
+    """Rail-pad stiffness [N/m] and damping [N s/m] the rail's Newmark matrix is built with: the top layer of
+    the stacks with sections, else the track fastener (:func:`require_uniform_pad` checks the stacks agree)."""
+    if not rp.project.track.sections:
+        return rp.fastener.stiffness, rp.fastener.damping
+    la = rp.stacks[0].layers[0]
+    return la.stiffness, la.damping
 
-    The coupled kernel carries one fastener spring (``rp.fastener``) at every rail seat; running such a project
-    would silently replace the stacks by that spring. ``settlecheck validate`` accepts the project.
+
+def require_uniform_pad(rp) -> None:
+    """Refuse sections whose stacks have different rail pads (top layers).
+
+    The rail's effective Newmark matrix is factorised once for a uniform window and carries the pad spring
+    k_p and damper c_p at every rail seat (docs/theory.md, 'Support stacks'); the layers below the pad and the
+    lumped masses may differ from section to section (the stiffness step at an abutment), the pad may not.
 
     Raises
     ------
     InputError
-        Naming the section, the stack and its layers.
+        Naming the section, its stack and both pads, and the allowed value.
     """
-    f = rp.fastener
+    if not rp.project.track.sections:
+        return
+    k0, c0 = rail_pad(rp)
+    ref = rp.stacks[0]
     for i, st in enumerate(rp.stacks):
-        key = f"track.section[{i}].stack"
-        if st.n_layers > 1:
-            raise InputError(
-                rp.file,
-                key,
-                f"stack {st.id!r} has {st.n_layers} layers ({', '.join(la.name for la in st.layers)}); the layered "
-                "track dynamics is not available yet: run, simulate and report accept only one-layer stacks equal "
-                "to the track fastener (settlecheck validate accepts the project)",
-            )
         la = st.layers[0]
-        if abs(la.stiffness - f.stiffness) > 1e-9 * f.stiffness or abs(la.damping - f.damping) > 1e-9 * max(
-            f.damping, 1.0
-        ):
+        if abs(la.stiffness - k0) > 1e-9 * k0 or abs(la.damping - c0) > 1e-9 * max(c0, 1.0):
             raise InputError(
                 rp.file,
-                key,
-                f"one-layer stack {st.id!r} (k = {la.stiffness / 1e6:g} MN/m, c = {la.damping / 1e3:g} kN s/m) "
-                f"differs from the track fastener {f.id!r} (k = {f.stiffness / 1e6:g} MN/m, c = "
-                f"{f.damping / 1e3:g} kN s/m); a stiffness change along the line is not available yet in the time "
-                "integration: allowed: the fastener's values",
+                f"track.section[{i}].stack",
+                f"stack {st.id!r} has the rail pad k = {la.stiffness / 1e6:g} MN/m, c = {la.damping / 1e3:g} kN s/m; "
+                f"track.section[0] ({ref.id!r}) has k = {k0 / 1e6:g} MN/m, c = {c0 / 1e3:g} kN s/m. The time "
+                "integration needs one rail pad along the line (the layers below it may differ); allowed: the "
+                "same top layer in every stack",
             )

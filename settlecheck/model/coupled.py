@@ -248,3 +248,151 @@ def suspension_pattern(veh: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     """(row, column) of the non-zero entries of the suspension K and C over all cars (int64)."""
     rows, cols = np.nonzero(np.any((veh.stiffness != 0) | (veh.damping != 0), axis=0))
     return rows.astype(np.int64), cols.astype(np.int64)
+
+
+@dataclass(frozen=True)
+class SupportStacks:
+    """Support stacks of a line on the global fastener grid, in the kernel's layout (docs/theory.md,
+    'Support stacks').
+
+    Attributes
+    ----------
+    fast_stack : ndarray of int64 (n_fasteners,)
+        Stack index of every global fastener.
+    n_masses : ndarray of int64 (n_stacks,)
+        Lumped masses per stack (0, 1 or 2) after merging the masses joined by rigid layers [-].
+    mass : ndarray (n_stacks, 2)
+        Lumped masses from the rail down [kg] (0 where absent).
+    k, c : ndarray (n_stacks, 3)
+        Layer stiffness [N/m] and damping [N s/m] from the pad down: layer i is above mass i, layer
+        ``n_masses`` is the lowest (on the girder or the ground); 0 where absent.
+    series_stiffness : ndarray (n_stacks,)
+        Static stiffness 1/k = sum 1/k_i [N/m].
+    ids : tuple of str
+        Stack ids (for messages).
+    """
+
+    fast_stack: np.ndarray
+    n_masses: np.ndarray
+    mass: np.ndarray
+    k: np.ndarray
+    c: np.ndarray
+    series_stiffness: np.ndarray
+    ids: tuple[str, ...]
+
+    @property
+    def pad(self) -> tuple[np.ndarray, np.ndarray]:
+        """Top-layer (rail pad) stiffness [N/m] and damping [N s/m] per stack."""
+        return self.k[:, 0], self.c[:, 0]
+
+    @property
+    def layered(self) -> bool:
+        """True if any stack carries a lumped mass (the layered kernel stages run)."""
+        return bool(np.any(self.n_masses > 0))
+
+
+def _collapse_stack(k, c, m):
+    """Merge the masses joined by rigid layers (k = inf) of one stack; masses resting on a rigid lowest layer
+    move with the girder or the ground and are dropped (the girder's data carry the track's dead load)."""
+    k, c, m = list(k), list(c), list(m)
+    if not math.isfinite(k[0]):
+        raise ValueError("the rail pad (top layer) of a stack cannot be rigid")
+    i = 1
+    while i < len(k):
+        if math.isfinite(k[i]):
+            i += 1
+            continue
+        if i == len(k) - 1:  # rigid lowest layer: the mass above rides on the support
+            k, c, m = k[:i], c[:i], m[: i - 1]
+            break
+        m[i - 1] += m[i]
+        del k[i], c[i], m[i]
+    return k, c, m
+
+
+def support_stacks(stacks, fast_stack: np.ndarray) -> SupportStacks:
+    """Kernel arrays of the support stacks (:class:`settlecheck.config.library.StackData`, one per section)
+    and the stack index of every global fastener (:func:`settlecheck.config.sections.stack_index`).
+
+    A rigid layer (k = inf) joins the masses on both sides; a rigid lowest layer fixes the masses above it to
+    the girder or the ground. So a stack whose lower layers are rigid is the one-layer stack of its pad.
+    """
+    n = len(stacks)
+    n_masses = np.zeros(n, dtype=np.int64)
+    mass = np.zeros((n, 2))
+    k = np.zeros((n, 3))
+    c = np.zeros((n, 3))
+    for s, st in enumerate(stacks):
+        ks, cs, ms = _collapse_stack(st.stiffnesses, st.dampings, st.masses)
+        n_masses[s] = len(ms)
+        mass[s, : len(ms)] = ms
+        k[s, : len(ks)] = ks
+        c[s, : len(cs)] = cs
+    ser = np.array([1.0 / sum(1.0 / ki for ki in k[s, : n_masses[s] + 1]) for s in range(n)])
+    return SupportStacks(
+        np.ascontiguousarray(fast_stack, dtype=np.int64), n_masses, mass, k, c, ser, tuple(st.id for st in stacks)
+    )
+
+
+def one_layer_supports(n_fasteners: int, k_p: float, c_p: float) -> SupportStacks:
+    """The one-layer support everywhere (the fastener spring k_p [N/m], c_p [N s/m] on the girder or ground)."""
+    return SupportStacks(
+        np.zeros(n_fasteners, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+        np.zeros((1, 2)),
+        np.array([[k_p, 0.0, 0.0]]),
+        np.array([[c_p, 0.0, 0.0]]),
+        np.array([k_p]),
+        ("fastener",),
+    )
+
+
+def support_newmark_inverse(sup: SupportStacks, dt: float, gamma: float, beta: float) -> np.ndarray:
+    """Inverse of each stack's Newmark effective matrix K_s + M_s / (beta dt^2) + gamma / (beta dt) C_s of its
+    lumped masses (n_stacks, 2, 2) [m/N] (zero rows where a mass is absent)."""
+    a0, a1 = 1.0 / (beta * dt * dt), gamma / (beta * dt)
+    out = np.zeros((len(sup.n_masses), 2, 2))
+    for s, nms in enumerate(sup.n_masses):
+        if nms == 0:
+            continue
+        kk, cc, mm = sup.k[s], sup.c[s], sup.mass[s]
+        d = np.zeros((nms, nms))
+        for i in range(nms):
+            d[i, i] = kk[i] + kk[i + 1] + a1 * (cc[i] + cc[i + 1]) + a0 * mm[i]
+            if i + 1 < nms:
+                d[i, i + 1] = d[i + 1, i] = -(kk[i + 1] + a1 * cc[i + 1])
+        out[s, :nms, :nms] = np.linalg.inv(d)
+    return out
+
+
+def static_supports(sup: SupportStacks, u_seat: np.ndarray, stack_idx: np.ndarray) -> np.ndarray:
+    """Static displacements (n_seats, 2) [m] of the support masses under rail-seat displacements ``u_seat`` [m]
+    on rigid ground or girders at rest: the seat force F = k_ser u passes every layer, z_i = z_{i-1} - F/k_i."""
+    out = np.zeros((len(u_seat), 2))
+    f = sup.series_stiffness[stack_idx] * u_seat
+    z = np.asarray(u_seat, dtype=float).copy()
+    for i in range(2):
+        has = sup.n_masses[stack_idx] > i
+        z = z - np.where(has, f / np.where(has, sup.k[stack_idx, i], 1.0), 0.0)
+        out[:, i] = np.where(has, z, 0.0)
+    return out
+
+
+def static_rail_on_seats(
+    veh: VehicleModel, win: railmod.RailWindow, win_x0: float, x_lead0: float, k_p: float, k_seat: np.ndarray
+):
+    """Static rail on seats of stiffness ``k_seat`` (n_fasteners_window,) [N/m] (the series stiffness of each
+    seat's stack) instead of the window's uniform fastener k_p [N/m]; returns (u, zr) as :func:`static_rail`."""
+    n = win.n_dof
+    band = win.stiffness.copy()
+    step = 2 * win.elements_per_bay
+    band[0, 0:n:step] += np.asarray(k_seat, dtype=float) - k_p
+    f = np.zeros(n)
+    le = win.element_length
+    p = (x_lead0 - veh.wheel_offset - win_x0) / le
+    e = np.floor(p).astype(int)
+    shp = np.stack([railmod.hermite(x, le) for x in p - e])
+    idx = 2 * e[:, None] + np.arange(4)[None, :]
+    np.add.at(f, idx, shp * veh.static_load[:, None])
+    u = scipy.linalg.solveh_banded(railmod.to_scipy_upper(band), f)
+    return u, np.einsum("wk,wk->w", shp, u[idx])
