@@ -5,7 +5,9 @@ fastener bay, at dt = 1e-4 s (trapezoidal rail, the former default) and at the d
 case as 8 lanes of one kernel call. Prints the median seconds per run after a warm-up, the DOFs and steps, the
 cold compile time, the per-case Python set-up time, the numba/llvmlite versions and the load average; the
 last lines are ``seconds_per_run_2epb_dt1e-4=``, ``seconds_per_run_2epb=``, ``seconds_per_run_1epb=`` (default
-step) and ``seconds_per_lane_run_2epb=`` (8 lanes, default step).
+step), ``seconds_per_lane_run_2epb=`` (8 lanes, default step) and ``seconds_per_run_stack_2epb=`` (the sleeper
+layer on the deck, ``sleeper_on_deck_zhai2004``, with its pad alone off the bridge; timed interleaved with the
+one-layer run, whose ratio is printed too).
 """
 
 from __future__ import annotations
@@ -70,16 +72,29 @@ def cold_compile_seconds() -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def _median_run(veh, track, st, px0, profiles, speed, duration, num, repeats):
+def _median_run(veh, track, st, px0, profiles, speed, duration, num, repeats, supports=None):
     from settlecheck.analysis.simulate import run_lanes
 
-    run_lanes(veh, track, st, px0, 0.025, profiles, speed, -100.0, 0.01, num)  # compile or cache load
+    run_lanes(veh, track, st, px0, 0.025, profiles, speed, -100.0, 0.01, num, None, supports)  # compile/cache load
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        res = run_lanes(veh, track, st, px0, 0.025, profiles, speed, -100.0, duration, num)
+        res = run_lanes(veh, track, st, px0, 0.025, profiles, speed, -100.0, duration, num, None, supports)
         times.append(time.perf_counter() - t0)
     return statistics.median(times), min(times), res[0]
+
+
+def _deck_stack_case(track, st):
+    """The benchmark track with the sleeper layer on the deck: (track with the stack's pad, support stacks)."""
+    import dataclasses
+
+    from settlecheck.config import library
+    from settlecheck.model.coupled import support_stacks
+
+    deck = library.load("stacks", "sleeper_on_deck_zhai2004")
+    pad = dataclasses.replace(deck, id="pad", layers=(dataclasses.replace(deck.layers[0], mass_below=None),))
+    trk = dataclasses.replace(track, k_p=deck.layers[0].stiffness, c_p=deck.layers[0].damping)
+    return trk, support_stacks((pad, deck), np.where(st.fast_girder >= 0, 1, 0))
 
 
 def run_benchmark(repeats: int = 3, echo=print) -> dict:
@@ -128,9 +143,23 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
         f"(min {best:.3f}) = {med / n_lanes:.3f} s per lane-run"
     )
     out["lane"] = med / n_lanes
+    trk_s, sup = _deck_stack_case(track, st)
+    t_one, t_stack = [], []
+    for _ in range(repeats):  # interleaved: the load of a shared machine hits both alike
+        t_one.append(_median_run(veh, trk_s, st, px0, [profile], speed, duration, default, 1)[0])
+        t_stack.append(_median_run(veh, trk_s, st, px0, [profile], speed, duration, default, 1, sup)[0])
+    one, stk = statistics.median(t_one), statistics.median(t_stack)
+    echo(
+        f"sleeper layer on the deck (sleeper_on_deck_zhai2004), 2 elements/bay, dt = {default.dt:g} s: median "
+        f"{stk:.3f} s/run against {one:.3f} s/run for its pad alone, interleaved over {repeats}: ratio "
+        f"{stk / one:.2f} (per-pair ratios {', '.join(f'{b / a:.2f}' for a, b in zip(t_one, t_stack))})"
+    )
+    out["stack"] = stk
+    out["stack_ratio"] = stk / one
     echo(f"numba={numba.__version__} llvmlite={llvmlite.__version__}")
     echo(f"seconds_per_run_2epb_dt1e-4={out[(2, 1e-4)]:.4f}")
     echo(f"seconds_per_run_2epb={out[(2, default.dt)]:.4f}")
     echo(f"seconds_per_run_1epb={out[(1, default.dt)]:.4f}")
     echo(f"seconds_per_lane_run_2epb={out['lane']:.4f}")
+    echo(f"seconds_per_run_stack_2epb={out['stack']:.4f}")
     return out

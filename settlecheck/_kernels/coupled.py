@@ -468,52 +468,53 @@ def support_step(
                     zbd[_U(kl + lane)] += ph * qd_new[_U(row + lane)]
         dof = k * shift_dofs * n_lanes
         sb = k * MAX_SUPPORT_MASSES * n_lanes
+        if nms == 0:
+            for lane in range(n_lanes):
+                r = _U(dof + lane)
+                b = _U(kl + lane)
+                fext[r] = k_p * zb[b] + c_p * (zbd[b] + c1 * u[r] + c2 * ud[r] + c3 * udd[r])
+            continue
+        # chain constants of this stack: C_s = [[c0 + c1, -c1], [-c1, c1 + c2]] (one mass: [[c0 + c1]])
+        m0, m1 = st_mass[s, 0], st_mass[s, 1]
+        k0, k1, k2 = st_k[s, 0], st_k[s, 1], st_k[s, 2]
+        e0, e1, e2 = st_c[s, 0], st_c[s, 1], st_c[s, 2]
+        d00, d01, d10, d11 = st_dinv[s, 0, 0], st_dinv[s, 0, 1], st_dinv[s, 1, 0], st_dinv[s, 1, 1]
         for lane in range(n_lanes):
             r = _U(dof + lane)
             b = _U(kl + lane)
-            if nms == 0:
-                z_top = zb[b]
-                zd_top = zbd[b]
+            j0 = _U(sb + lane)
+            j1 = _U(sb + n_lanes + lane)
+            h0 = c1 * zs[j0] + c2 * zsd[j0] + c3 * zsdd[j0]
+            rhs0 = m0 * (a0 * zs[j0] + a2 * zsd[j0] + a3 * zsdd[j0]) + (e0 + e1) * h0
+            rhs0 += k0 * (u[r] + dt * ud[r]) + e0 * (ud[r] + dt * udd[r])
+            if nms == 1:
+                rhs0 += k1 * zb[b] + e1 * zbd[b]
+                x0 = d00 * rhs0
             else:
-                up = u[r] + dt * ud[r]
-                upd = ud[r] + dt * udd[r]
-                rhs0 = 0.0
-                rhs1 = 0.0
-                for i in range(nms):
-                    j = _U(sb + i * n_lanes + lane)
-                    w_i = st_mass[s, i] * (a0 * zs[j] + a2 * zsd[j] + a3 * zsdd[j])
-                    h_i = c1 * zs[j] + c2 * zsd[j] + c3 * zsdd[j]
-                    if i == 0:
-                        rhs0 += w_i + (st_c[s, 0] + st_c[s, 1]) * h_i
-                        rhs1 -= st_c[s, 1] * h_i
-                    else:
-                        rhs1 += w_i + (st_c[s, 1] + st_c[s, 2]) * h_i
-                        rhs0 -= st_c[s, 1] * h_i
-                rhs0 += st_k[s, 0] * up + st_c[s, 0] * upd
-                if nms == 1:
-                    rhs0 += st_k[s, 1] * zb[b] + st_c[s, 1] * zbd[b]
-                    rhs1 = 0.0
-                else:
-                    rhs1 += st_k[s, 2] * zb[b] + st_c[s, 2] * zbd[b]
-                for i in range(nms):
-                    j = _U(sb + i * n_lanes + lane)
-                    x = st_dinv[s, i, 0] * rhs0 + st_dinv[s, i, 1] * rhs1
-                    a_new = a0 * (x - zs[j]) - a2 * zsd[j] - a3 * zsdd[j]
-                    zsd[j] += (dt - gamma_dt) * zsdd[j] + gamma_dt * a_new
-                    zsdd[j] = a_new
-                    zs[j] = x
-                z_top = zs[_U(sb + lane)]
-                zd_top = zsd[_U(sb + lane)]
-            fext[r] = k_p * z_top + c_p * (zd_top + c1 * u[r] + c2 * ud[r] + c3 * udd[r])
+                h1 = c1 * zs[j1] + c2 * zsd[j1] + c3 * zsdd[j1]
+                rhs0 -= e1 * h1
+                rhs1 = m1 * (a0 * zs[j1] + a2 * zsd[j1] + a3 * zsdd[j1]) + (e1 + e2) * h1 - e1 * h0
+                rhs1 += k2 * zb[b] + e2 * zbd[b]
+                x0 = d00 * rhs0 + d01 * rhs1
+                x1 = d10 * rhs0 + d11 * rhs1
+                a_new = a0 * (x1 - zs[j1]) - a2 * zsd[j1] - a3 * zsdd[j1]
+                zsd[j1] += (dt - gamma_dt) * zsdd[j1] + gamma_dt * a_new
+                zsdd[j1] = a_new
+                zs[j1] = x1
+            a_new = a0 * (x0 - zs[j0]) - a2 * zsd[j0] - a3 * zsdd[j0]
+            zsd[j0] += (dt - gamma_dt) * zsdd[j0] + gamma_dt * a_new
+            zsdd[j0] = a_new
+            zs[j0] = x0
+            fext[r] = k_p * x0 + c_p * (zsd[j0] + c1 * u[r] + c2 * ud[r] + c3 * udd[r])
 
 
 @jit
 def support_girder_accelerations(
-    lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd
+    lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd, fl
 ):
     """Modal accelerations at t_{n+1} from the forces of the lowest stack layers on the girders,
     k_L (z_low - z_b) + c_L (zd_low - zd_b), z_low the lowest support mass (the rail on a one-layer support;
-    docs/theory.md, 'Support stacks'); ``qdd`` receives them, ``modal_f`` is work space."""
+    docs/theory.md, 'Support stacks'); ``qdd`` receives them, ``modal_f`` and ``fl`` (L,) are work space."""
     n_lanes = len(lanes)
     fast_girder, fast_phi, g_mass, g_k, g_c = girders[0], girders[1], girders[2], girders[3], girders[4]
     fast_stack, st_nm, st_k, st_c, zs, zsd = (
@@ -535,18 +536,17 @@ def support_girder_accelerations(
             k_l, c_l = st_k[s, nms], st_c[s, nms]
             dof = k * shift_dofs * n_lanes
             sb = (k * MAX_SUPPORT_MASSES + nms - 1) * n_lanes
+            for lane in range(n_lanes):
+                s_b = _U(k * n_lanes + lane)
+                if nms == 0:
+                    fl[lane] = k_l * (u[_U(dof + lane)] - zb[s_b]) + c_l * (ud[_U(dof + lane)] - zbd[s_b])
+                else:
+                    fl[lane] = k_l * (zs[_U(sb + lane)] - zb[s_b]) + c_l * (zsd[_U(sb + lane)] - zbd[s_b])
             for m in range(n_m):
                 ph = fast_phi[jg, m]
                 row = (g * n_m + m) * n_lanes
                 for lane in range(n_lanes):
-                    s_b = _U(k * n_lanes + lane)
-                    if nms == 0:
-                        z_low = u[_U(dof + lane)]
-                        zd_low = ud[_U(dof + lane)]
-                    else:
-                        z_low = zs[_U(sb + lane)]
-                        zd_low = zsd[_U(sb + lane)]
-                    modal_f[_U(row + lane)] += ph * (k_l * (z_low - zb[s_b]) + c_l * (zd_low - zbd[s_b]))
+                    modal_f[_U(row + lane)] += ph * fl[lane]
     n_g = g_mass.shape[0]
     for g in range(n_g):
         for m in range(n_m):
@@ -783,7 +783,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         qdd_prev[:] = qdd
         if layered:
             support_girder_accelerations(
-                lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd
+                lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd, pl[0]
             )
         else:
             girder_accelerations(
