@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import Numerics, SimulationResult, Structure, TrackModel, run_lanes
-from settlecheck.config.sections import rail_pad, stack_index, stacks_of
+from settlecheck.config.sections import evaluation_extent, rail_pad, stack_index, stacks_of
 from settlecheck.model.coupled import SupportStacks, structure_on_grid, support_stacks
 from settlecheck.units import to_kmh, to_mm
 
@@ -89,9 +89,11 @@ def supports_of(lc: LineContext) -> SupportStacks | None:
 
 
 def evaluation_zone(lc: LineContext) -> tuple[float, float]:
-    """Evaluation zone: bridge +- the evaluation margin [m]."""
+    """Evaluation zone: bridge +- the evaluation margin [m]; with ``evaluation_zone = "transitions"`` the
+    track-section boundaries +- the margin too (:func:`settlecheck.config.sections.evaluation_extent`)."""
     m = lc.rp.project.analysis.evaluation_margin
-    return -m, lc.geom.end + m
+    lo, hi = evaluation_extent(lc.rp, lc.geom.end)
+    return lo - m, hi + m
 
 
 def run_case(ctx: StudyContext, case: Case) -> SimulationResult:

@@ -14,7 +14,8 @@ from functools import cached_property
 import numpy as np
 
 from settlecheck.config.project import ResolvedLine, ResolvedProject
-from settlecheck.config.sections import require_uniform_pad, series_stiffness_at
+from settlecheck.config.sections import evaluation_extent, line_end, require_uniform_pad, series_stiffness_at
+from settlecheck.errors import InputError
 from settlecheck.excitation import defects, geometry, irregularity, mapping
 from settlecheck.model import girder, vehicle
 
@@ -36,7 +37,8 @@ def study_extent(rp: ResolvedProject, line_end: float, max_train_length: float) 
     """Extent of the profile and fastener grids for a line."""
     a = rp.project.analysis
     pad = a.window_margin + 5.0
-    return PathExtent(-a.run_in - max_train_length - pad, line_end + a.evaluation_margin + max_train_length + pad)
+    hi = evaluation_extent(rp, line_end)[1]
+    return PathExtent(-a.run_in - max_train_length - pad, hi + a.evaluation_margin + max_train_length + pad)
 
 
 @dataclass
@@ -175,6 +177,17 @@ class StudyContext:
 def build_context(rp: ResolvedProject) -> StudyContext:
     """Build the study context of a resolved project (lazy: heavy arrays are computed on first use)."""
     require_uniform_pad(rp)
+    for ln in rp.lines:
+        end = line_end(ln.girders, ln.spec.gap)
+        lo = evaluation_extent(rp, end)[0] - rp.project.analysis.evaluation_margin
+        if lo < -rp.project.analysis.run_in:
+            raise InputError(
+                rp.file,
+                "analysis.run_in_m",
+                f"value {rp.project.analysis.run_in:g} m: the evaluation zone of line {ln.spec.name!r} starts at "
+                f"x = {lo:g} m (the first track-section boundary - evaluation_margin_m); allowed: run_in_m >= "
+                f"{-lo:g} m, so that the train starts before the zone",
+            )
     profile = rp.project.track.wheel_profile
     vehicles = {t.spec.name: vehicle.train_model(t.vehicle.car_sequence(t.spec.cars), profile) for t in rp.trains}
     longest = max(v.length for v in vehicles.values())

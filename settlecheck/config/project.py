@@ -278,6 +278,12 @@ class AnalysisSpec:
     evaluation_margin: float = spec(
         "evaluation_margin_m", ge=0, default=30.0, doc="evaluation zone = bridge +- this margin"
     )
+    evaluation_zone: str = spec(
+        "evaluation_zone",
+        default="bridge",
+        choices=("bridge", "transitions"),
+        doc="bridge: the girders +- evaluation_margin_m; transitions: also every track-section boundary +- the margin",
+    )
     method: str = spec("method", default="superposition", choices=("superposition", "brute-force"))
     reference_settlement: float = spec(
         "reference_settlement_mm", unit=MM, gt=0, default=0.010, doc="d_ref of the per-unit-settlement run"

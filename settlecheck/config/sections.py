@@ -122,6 +122,22 @@ def resolve_stacks(sections, fastener, lines, base_dir, file: str) -> tuple[libr
     return tuple(stacks)
 
 
+def boundaries(sections, end: float) -> list[float]:
+    """Finite x of the section boundaries (where the stack may change) on a line ending at ``end``, sorted [m]."""
+    xs = {v for s in sections for v in section_interval(s, end) if math.isfinite(v)}
+    return sorted(xs)
+
+
+def evaluation_extent(rp, end: float) -> tuple[float, float]:
+    """x range [m] the evaluation zone must cover, before the margin: the girders [0, end], with
+    ``evaluation_zone = "transitions"`` extended to every track-section boundary."""
+    a = rp.project.analysis
+    if a.evaluation_zone != "transitions" or not rp.project.track.sections:
+        return 0.0, end
+    b = boundaries(rp.project.track.sections, end)
+    return min([0.0, *b]), max([end, *b])
+
+
 def stack_index(sections, geom, x: np.ndarray) -> np.ndarray:
     """Index into ``ResolvedProject.stacks`` of the support stack at every rail seat.
 

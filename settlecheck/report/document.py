@@ -224,6 +224,24 @@ def _history(num, study, res: dict, governing_case, governing_result) -> dict | 
     return history
 
 
+def _transition(num, study) -> dict | None:
+    """The numbered figure of the wheel forces across the track sections (None without sections)."""
+    h = sections.transition_run(study)
+    if h is None:
+        return None
+    where = ", ".join(f"{x:.1f} m ({b} to {a})" for x, b, a in h["boundaries"])
+    caption = (
+        f"Wheel-rail forces of the first car across the track-section boundaries ({where}): {h['train']}, "
+        f"{h['speed_kmh']:g} km/h, line {h['line']}, smooth track, settlement {h['settlement_mm']:.4g} mm. "
+        "Shaded: evaluation zone; red dashed: section boundary (stiffness step); thin verticals: supports."
+    )
+    return {
+        "figure": num.figure("transition", caption, figures.transition_wheel_forces(h), "history"),
+        "boundaries": h["boundaries"],
+        "zone": h["zone"],
+    }
+
+
 def build_document(study, ctx: dict, governing_case=None, governing_result=None, exc: dict | None = None) -> dict:
     """Cover, sections, numbered figures and tables and the model sections, to merge into the context.
 
@@ -295,6 +313,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
     sens = sensitivity.build(res, num, top, study.characteristic_k)
     index_figs = _index_figures(num, res)
     history = _history(num, study, res, governing_case, governing_result)
+    transition = _transition(num, study)
     num.table("provenance", "Data sets and their provenance.", "inputs")
     num.table("numerics", "Numerical settings.", "numerics")
     if res["verification"]:
@@ -335,6 +354,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
         "exc_figures": exc_figs,
         "index_figures": index_figs,
         "history": history,
+        "transition": transition,
         "rules": rules,
         "evidence_levels": EVIDENCE,
         "project_info": sections.project_description(rp),

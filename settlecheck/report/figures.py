@@ -380,6 +380,50 @@ def governing_history(h: dict) -> str:
     return _svg(fig)
 
 
+def transition_wheel_forces(h: dict) -> str:
+    """Wheel-rail forces of one car along the line across the track sections (the abutment transitions).
+
+    Parameters
+    ----------
+    h : dict
+        From :func:`settlecheck.report.sections.transition_run`: ``x_wheel`` [m] and ``wheel_kN`` [kN] per
+        wheel, ``p0_kN``, ``zone`` [m], ``boundaries`` [(x [m], stack before, stack after)], ``supports_x`` [m].
+    """
+    fig, axes = _grid(2, 1, 1.7)
+    nb = _buckets()
+    lo = min(b[0] for b in h["boundaries"]) - 40.0
+    hi = max(b[0] for b in h["boundaries"]) + 40.0
+    spans = [(lo, hi)]
+    if len(h["boundaries"]) > 1:  # one panel per transition: before and after each boundary
+        spans = [(b[0] - 30.0, b[0] + 30.0) for b in h["boundaries"][:2]]
+    for ax, (a, b) in zip(axes[:, 0], spans + spans[:1] * (2 - len(spans))):
+        ax.axvspan(h["zone"][0], h["zone"][1], label="evaluation zone", **ZONE_STYLE)
+        for s in h["supports_x"]:
+            ax.axvline(s, color="0.7", linewidth=0.4, zorder=0.5)
+        for i, (lab, f) in enumerate(h["wheel_kN"].items()):
+            x = h["x_wheel"][lab]
+            m = (x >= a) & (x <= b)
+            xw, fw = decimate(x[m], f[m], nb)
+            ax.plot(xw, fw, label=lab, color=SERIES[i][0], linestyle=SERIES[i][1], linewidth=0.7)
+        ax.axhline(h["p0_kN"], color="0.3", linestyle=":", linewidth=0.8, label="static wheel load P₀")
+        for xb, before, after in h["boundaries"]:
+            if a <= xb <= b:
+                ax.axvline(xb, color="#b00000", linewidth=0.9, linestyle="--", label="track section boundary")
+                ax.annotate(
+                    f"{before} | {after}",
+                    (xb, 1.0),
+                    xycoords=("data", "axes fraction"),
+                    fontsize=6,
+                    ha="center",
+                    va="bottom",
+                )
+        ax.set_xlim(a, b)
+        ax.set_ylabel("wheel-rail force [kN]")
+        ax.set_xlabel("wheel position along the line [m]")
+        _legend_at(fig, ax)
+    return _svg(fig)
+
+
 def _legend_at(fig: Figure, ax):
     """Legend of one panel in the right margin, level with the panel."""
     handles, labels = ax.get_legend_handles_labels()

@@ -487,3 +487,50 @@ def governing_channel(study, case, res) -> dict | None:
     out["girder_mm"] = {f"girder {g + 1}": to_mm(res.girder_disp[:, g]) for g in range(res.girder_disp.shape[1])}
     out["title"] = f"{rule['rule_id']}: {out['channel']}"
     return out
+
+
+def transition_run(study) -> dict | None:
+    """Wheel-force history across the track sections (the abutment transitions) of a project with
+    ``[[track.section]]``: one full run of the first train at its highest speed over the first line, smooth
+    track, at the design settlement (0 without one); None without sections.
+
+    Returns
+    -------
+    dict or None
+        ``x_wheel`` and ``wheel_kN`` of the first car's wheels (position [m], force [kN]), ``p0_kN``,
+        ``zone`` [m], ``boundaries`` [(x [m], stack id before, stack id after)], ``supports_x`` [m] and the
+        case (``train``, ``speed_kmh``, ``line``, ``settlement_mm``).
+    """
+    from settlecheck.analysis.cases import Case, evaluation_zone, run_case
+    from settlecheck.config.sections import stack_index, stacks_of
+
+    ctx = study.context
+    rp = ctx.rp
+    secs = rp.project.track.sections
+    if not secs:
+        return None
+    t = rp.trains[0]
+    ln = rp.lines[0]
+    lc = ctx.lines[ln.spec.name]
+    d = rp.project.project.design_settlement or 0.0
+    case = Case(t.spec.name, max(t.spec.speed_list), ln.spec.name, d, None)
+    res = run_case(ctx, case)
+    per_car = res.wheel_force.shape[1] // res.carbody_acc.shape[1]
+    xw = res.wheel_x()
+    fx = lc.fastener_grid[0]
+    idx = stack_index(secs, lc.geom, fx)
+    stacks = stacks_of(rp)
+    change = np.nonzero(np.diff(idx))[0]
+    bounds = [(0.5 * (fx[j] + fx[j + 1]), stacks[idx[j]].id, stacks[idx[j + 1]].id) for j in change]
+    return {
+        "x_wheel": {f"wheel {w + 1}": xw[:, w] for w in range(per_car)},
+        "wheel_kN": {f"wheel {w + 1}": res.wheel_force[:, w] / 1e3 for w in range(per_car)},
+        "p0_kN": float(res.static_load[0] / 1e3),
+        "zone": evaluation_zone(lc),
+        "boundaries": bounds,
+        "supports_x": lc.geom.support_x.tolist(),
+        "train": t.spec.name,
+        "speed_kmh": float(to_kmh(case.speed)),
+        "line": ln.spec.name,
+        "settlement_mm": float(to_mm(d)),
+    }

@@ -1,0 +1,54 @@
+"""The transition sample (ballasted embankment approach and exit, sleeper layer on the deck) end to end, and the
+evaluation zone that covers the track-section boundaries (docs/track-structure.md)."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+from click.testing import CliRunner
+
+from settlecheck.analysis.cases import evaluation_zone
+from settlecheck.analysis.context import build_context
+from settlecheck.cli import main
+from settlecheck.config import project
+from settlecheck.errors import InputError
+from tests.conftest import SAMPLES
+
+
+def test_transition_sample_runs_end_to_end_with_the_wheel_forces_across_the_transitions(tmp_path):
+    text = (SAMPLES / "transition.toml").read_text()
+    assert re.search(r"^cars = 3$", text, flags=re.M)
+    short = tmp_path / "transition.toml"
+    short.write_text(text.replace("cars = 3", "cars = 1"))  # one car keeps the test short
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["report", str(short), "-o", str(out)])
+    assert r.exit_code in (0, 1), r.output
+    html = (out / "report.html").read_text()
+    assert "track-section boundaries (0.0 m (ballasted_embankment_zhai2004 to sleeper_on_deck_zhai2004)" in html
+    assert (out / "report.pdf").stat().st_size > 10_000
+    res = json.loads((out / "results.json").read_text())
+    assert res["rules"]
+
+
+def test_evaluation_zone_covers_the_section_boundaries(tmp_path):
+    text = (SAMPLES / "transition.toml").read_text()
+    # a 20 m transition stretch before the abutment: boundaries at -20 m and 0 m
+    text = text.replace(
+        '[[track.section]]\nregion = "approach"',
+        '[[track.section]]\nto_m = -20.0\nstack = "ballasted_embankment_zhai2004"\n\n'
+        "[[track.section]]\nfrom_m = -20.0\nto_m = 0.0",
+    )
+    rp = project.resolve(project.parse_project(text, "t.toml"), "t.toml", SAMPLES, "0")
+    lc = build_context(rp).lines["32 m"]
+    m = rp.project.analysis.evaluation_margin
+    assert evaluation_zone(lc) == pytest.approx((-20.0 - m, lc.geom.end + m))
+    bridge = text.replace('evaluation_zone = "transitions"', 'evaluation_zone = "bridge"')
+    rp_b = project.resolve(project.parse_project(bridge, "t.toml"), "t.toml", SAMPLES, "0")
+    assert evaluation_zone(build_context(rp_b).lines["32 m"]) == pytest.approx((-m, lc.geom.end + m))
+    short_run_in = text.replace("run_in_m = 60.0", "run_in_m = 40.0")
+    rp_s = project.resolve(project.parse_project(short_run_in, "t.toml"), "t.toml", SAMPLES, "0")
+    with pytest.raises(InputError, match="run_in_m >= 50") as e:
+        build_context(rp_s)
+    assert e.value.key == "analysis.run_in_m"
