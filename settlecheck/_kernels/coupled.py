@@ -9,7 +9,9 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
    (0 on the first step), gives their displacements and velocities at t_{n+1};
 3. :func:`wheel_shape_functions` -- element and Hermite shape functions under each wheel;
 4. :func:`fastener_loads` -- girder motion under each window fastener, as loads k_p z_b + c_p zd_b on the
-   rail;
+   rail; with support stacks :func:`support_step` instead: one Newmark step of the lumped support masses
+   (implicit in their layers, the rail at its predictor, the girder predicted), the load from the top mass
+   (docs/theory.md, 'Support stacks'); their state shifts with the window (:func:`shift_supports`);
 5. :func:`rail_free_step` -- rail: Newmark (gamma, beta) with the constant effective matrix
    K + M/(beta dt^2) + gamma/(beta dt) C, factorised once (banded LDL^T, reciprocal pivots); the RHS
    assembly is fused with the forward substitution. This is the rail step *without* wheel loads;
@@ -18,7 +20,8 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
    precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by safeguarded
    Newton; wheels in turn, each seeing the corrections of the ones before it;
 7. :func:`rail_update` -- Newmark velocity and acceleration update;
-8. :func:`girder_accelerations`, :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
+8. :func:`girder_accelerations` (:func:`support_girder_accelerations` with stacks: the lowest-layer forces),
+   :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
 9. :func:`record` -- block-averaged outputs (a boxcar anti-alias filter before decimation).
 
 Lanes: one call advances ``L`` runs that share the train, speed, line and numerics and differ only in their
