@@ -245,6 +245,10 @@ class GirderData:
         "mass_track_explicit_kg_per_m", ge=0, doc="part of the secondary load modelled separately (rails)"
     )
     damping_ratio: float = spec("damping_ratio", ge=0, lt=1, doc="modal damping ratio, all modes")
+    rayleigh_alpha: float | None = spec(
+        "rayleigh_alpha_per_s", ge=0, default=None, doc="Rayleigh C = alpha M + beta K instead of damping_ratio"
+    )
+    rayleigh_beta: float | None = spec("rayleigh_beta_s", ge=0, default=None, doc="Rayleigh beta (with alpha)")
     modes: int = spec("modes", ge=1, le=20, doc="number of vertical modes")
     first_frequency_hz: float = spec("first_frequency_hz", gt=0, doc="stored f1, checked against EI, m")
     estimated: bool = spec("estimated", default=False, doc="true when values are derived or estimated")
@@ -256,6 +260,12 @@ class GirderData:
                 f"{path}.bearing_offset_m".lstrip("."),
                 f"length {self.length:g} m != span {self.span:g} m + 2 x offset {self.bearing_offset:g} m",
             )
+        if (self.rayleigh_alpha is None) != (self.rayleigh_beta is None):
+            raise InputError(
+                file,
+                f"{path}.rayleigh_{'beta_s' if self.rayleigh_beta is None else 'alpha_per_s'}".lstrip("."),
+                "missing: Rayleigh damping needs both rayleigh_alpha_per_s and rayleigh_beta_s",
+            )
         if self.mass_track_explicit > self.mass_secondary:
             raise InputError(
                 file, f"{path}.mass_track_explicit_kg_per_m".lstrip("."), "cannot exceed mass_secondary_kg_per_m"
@@ -265,6 +275,11 @@ class GirderData:
     def mass_per_length(self) -> float:
         """m_beam = m_girder + m_secondary - m_track_explicit [kg/m] (docs/theory.md, "Girders")."""
         return self.mass_girder + self.mass_secondary - self.mass_track_explicit
+
+    @property
+    def rayleigh(self) -> bool:
+        """True if the girder is damped by Rayleigh damping instead of one modal ratio."""
+        return self.rayleigh_alpha is not None
 
 
 @dataclass(frozen=True, kw_only=True)

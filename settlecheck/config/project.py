@@ -63,10 +63,20 @@ class LineSpec:
     settlement_range: tuple[float, ...] = spec(
         "settlement_range_mm", unit=MM, ge=0, default=(0.0, 0.030), doc="[min, max] of the threshold search"
     )
+    rayleigh_alpha: float | None = spec(
+        "girder_rayleigh_alpha_per_s", ge=0, default=None, doc="Rayleigh C = alpha M + beta K for every girder"
+    )
+    rayleigh_beta: float | None = spec("girder_rayleigh_beta_s", ge=0, default=None, doc="Rayleigh beta (with alpha)")
 
     def _check(self, file, path):
         if (self.girder is None) == (self.girders is None):
             raise InputError(file, f"{path}.girder", "give either 'girder' with 'count' or 'girders' (a list)")
+        if (self.rayleigh_alpha is None) != (self.rayleigh_beta is None):
+            raise InputError(
+                file,
+                f"{path}.girder_rayleigh_{'beta_s' if self.rayleigh_beta is None else 'alpha_per_s'}",
+                "missing: Rayleigh damping needs both girder_rayleigh_alpha_per_s and girder_rayleigh_beta_s",
+            )
         if self.girder is not None and self.count is None:
             raise InputError(file, f"{path}.count", "missing required key (number of girders of type 'girder')")
         n = self.n_girders
@@ -533,6 +543,10 @@ def resolve(proj: Project, file: str, base_dir: Path, sha: str) -> ResolvedProje
             )
             for n in names
         )
+        if ln.rayleigh_alpha is not None:  # the line's Rayleigh damping replaces the girders' damping
+            gs = tuple(
+                dataclasses.replace(g, rayleigh_alpha=ln.rayleigh_alpha, rayleigh_beta=ln.rayleigh_beta) for g in gs
+            )
         lines.append(ResolvedLine(ln, gs))
     trains = []
     for i, fl in enumerate(proj.fleet):

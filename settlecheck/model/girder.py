@@ -64,7 +64,10 @@ def girder_modes(girders: tuple[GirderData, ...]) -> GirderModes:
         omega = (n * np.pi / g.span) ** 2 * np.sqrt(ei / m)
         mm[gi, : g.modes] = m * g.span / 2
         kk[gi, : g.modes] = omega**2 * mm[gi, : g.modes]
-        cc[gi, : g.modes] = 2 * g.damping_ratio * omega * mm[gi, : g.modes]
+        if g.rayleigh:  # C = alpha M + beta K: zeta_n = alpha / (2 omega_n) + beta omega_n / 2
+            cc[gi, : g.modes] = g.rayleigh_alpha * mm[gi, : g.modes] + g.rayleigh_beta * kk[gi, : g.modes]
+        else:
+            cc[gi, : g.modes] = 2 * g.damping_ratio * omega * mm[gi, : g.modes]
         mid[gi, : g.modes] = np.sin(n * np.pi / 2)
         fr[gi, : g.modes] = omega / (2 * np.pi)
         mm[gi, g.modes :] = 1.0  # padding modes: unit mass, no stiffness, never loaded (shape 0)

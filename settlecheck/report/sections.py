@@ -145,6 +145,7 @@ def girder_frequency_rows(rp) -> list[dict]:
                     "ei_nm2": g.bending_stiffness,
                     "mass_kg_m": g.mass_per_length,
                     "damping_ratio": g.damping_ratio,
+                    "rayleigh": (g.rayleigh_alpha, g.rayleigh_beta) if g.rayleigh else None,
                     "frequencies_hz": [float(x) for x in f[: g.modes]],
                     "stored_f1_hz": g.first_frequency_hz,
                     "estimated": g.estimated,
@@ -282,8 +283,13 @@ def damping_assumptions(rp) -> list[dict]:
         rows.append(
             {
                 "part": f"girder {g['id']}",
-                "assumption": f"modal damping ratio ζ = {g['damping_ratio']:.3g} in every mode (stiffness-"
-                "independent, as in the girder data)",
+                "assumption": (
+                    f"Rayleigh damping C = αM + βK, α = {g['rayleigh'][0]:.4g} 1/s, β = {g['rayleigh'][1]:.4g} s "
+                    "(ζ_n = α/(2ω_n) + βω_n/2)"
+                    if g["rayleigh"]
+                    else f"modal damping ratio ζ = {g['damping_ratio']:.3g} in every mode (stiffness-"
+                    "independent, as in the girder data)"
+                ),
             }
         )
     for t in vehicle_tables(rp):
