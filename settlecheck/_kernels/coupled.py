@@ -18,7 +18,8 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
 6. :func:`wheel_rail_contact` -- Hertz contact P = (delta/G) sqrt(delta/G) for delta > 0, else 0, solved
    **implicitly with respect to the rail**: a wheel load P adds P K_eff^-1 N to the free rail step (local,
    precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by safeguarded
-   Newton; wheels in turn, each seeing the corrections of the ones before it;
+   Newton; wheels in turn, each seeing the corrections of the ones before it (rigid contact:
+   :func:`rigid_wheel_contact`, the wheelsets implicit with the rail);
 7. :func:`rail_update` -- Newmark velocity and acceleration update;
 8. :func:`girder_accelerations` (:func:`support_girder_accelerations` with stacks: the lowest-layer forces),
    :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
@@ -387,6 +388,95 @@ def wheel_rail_contact(lanes, vehicle, excitation, rail_factor, x_lead, elem, sh
 
 
 @jit
+def rigid_wheel_contact(
+    lanes,
+    vehicle,
+    excitation,
+    rail_factor,
+    x_lead,
+    elem,
+    shp,
+    x_veh,
+    v_veh,
+    acc,
+    x_new,
+    v_new,
+    y,
+    force,
+    nm,
+    diverge,
+    fail,
+):
+    """Rigid wheel-rail contact at t_{n+1} (docs/theory.md, 'Wheel–rail contact'): while in contact the wheel
+    follows the rail and the profile, z_w = z_r + r, with the force from equilibrium.
+
+    The wheelsets are integrated with the rail's Newmark scheme, implicitly with the rail: from the wheel's
+    state at t_n, z_w = zh + beta dt^2 a, v_w = vh + gamma dt a, m_w a = R - beta dt^2 K_ww a - gamma dt C_ww a
+    - P (R: gravity and the suspension forces with the other DOFs at their predicted state, K_ww, C_ww the
+    wheel's own suspension terms), and z_r = N^T y_free + g P. The constraint gives P = (z_fly - N^T y_free - r)
+    / (g + beta dt^2 / m*), m* = m_w + beta dt^2 K_ww + gamma dt C_ww, z_fly = zh + beta dt^2 R / m* the free
+    flight; P < 0 is loss of contact (P = 0, the wheel flies). Overwrites the wheel DOFs of ``x_new``,
+    ``v_new`` (Zhai's prediction there is not used) and adds P K_eff^-1 N to ``y``. Returns a status code."""
+    n_lanes = len(lanes)
+    v_mass, v_k, v_c, v_grav, nz_row, nz_col = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4], vehicle[5]
+    wheel_dof, wheel_offset, p_static = vehicle[6], vehicle[7], vehicle[9]
+    r_grid, r_x0, r_dx = excitation
+    resp_cols, resp_half, elems_per_bay = rail_factor[3], rail_factor[4], rail_factor[5]
+    n_cols = 2 * resp_half + 4
+    nd = v_mass.shape[1]
+    a0, a1, a2 = nm[0], nm[1], nm[2]
+    bdt2 = 1.0 / a0  # beta dt^2
+    gdt = a1 / a0  # gamma dt
+    dt = a2 / a0
+    half_b = 0.5 * dt * dt - bdt2  # (1/2 - beta) dt^2
+    for w in range(wheel_dof.shape[0]):
+        e = elem[w]
+        t_el = e % elems_per_bay
+        base = 2 * e - resp_half
+        gc = 0.0
+        for k in range(4):
+            for m2 in range(4):
+                gc += shp[w, k] * shp[w, m2] * resp_cols[t_el, k, resp_half + m2]
+        xw = x_lead - wheel_offset[w]
+        dw = wheel_dof[w]
+        c = dw // nd
+        i = dw - c * nd
+        kww, cww = v_k[c, i, i], v_c[c, i, i]
+        m_star = v_mass[c, i] + bdt2 * kww + gdt * cww
+        for lane in range(n_lanes):
+            rw = _U(dw * n_lanes + lane)
+            zh = x_veh[rw] + dt * v_veh[rw] + half_b * acc[rw]
+            vh = v_veh[rw] + (dt - gdt) * acc[rw]
+            res = v_grav[c, i] - kww * zh - cww * vh
+            for z in range(nz_row.shape[0]):
+                if nz_row[z] == i and nz_col[z] != i:
+                    rj = _U((c * nd + nz_col[z]) * n_lanes + lane)
+                    res -= v_k[c, i, nz_col[z]] * x_new[rj] + v_c[c, i, nz_col[z]] * v_new[rj]
+            z_free = 0.0
+            for k in range(4):
+                z_free += shp[w, k] * y[_U((2 * e + k) * n_lanes + lane)]
+            r = _interp_lane(r_grid, r_x0, r_dx, xw, lane, n_lanes)
+            p = (zh + bdt2 * res / m_star - z_free - r) / (gc + bdt2 / m_star)
+            if not p > 0.0:
+                p = 0.0
+            if not (p < diverge * p_static[w]):
+                fail[1] = w
+                fail[2] = lane
+                return STATUS_CONTACT_FORCE if p == p else STATUS_NON_FINITE
+            aw = (res - p) / m_star
+            x_new[rw] = zh + bdt2 * aw
+            v_new[rw] = vh + gdt * aw
+            force[_U(w * n_lanes + lane)] = p
+        for lane in range(n_lanes):
+            pw = force[w * n_lanes + lane]
+            for k in range(4):
+                pl_k = pw * shp[w, k]
+                for j in range(n_cols):
+                    y[_U((base + j) * n_lanes + lane)] += pl_k * resp_cols[t_el, k, j]
+    return STATUS_OK
+
+
+@jit
 def girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd):
     """Modal accelerations at t_{n+1} from the fastener forces k_p (u - z_b) + c_p (ud - zd_b) on the girders
     (docs/theory.md, 'Girders'); ``qdd`` receives them, ``modal_f`` is work space."""
@@ -659,6 +749,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
 
     * ``vehicle`` = (mass (n_cars, nd), stiffness, damping (n_cars, nd, nd), gravity (n_cars, nd), nz_row,
       nz_col, wheel_dof, wheel_offset [m], hertz_g [m/N^(2/3)], static_load [N], body_dofs, bogie_dofs);
+      hertz_g = 0 is rigid contact (:func:`rigid_wheel_contact`; all wheels);
     * ``rail_factor`` = (lower, dinv, mass band, response columns, response half-width, elements per bay,
       element length [m], fastener spacing [m], k_p [N/m], c_p [N s/m], gamma, beta);
     * ``girders`` = (fastener girder index, fastener mode shapes, modal mass, stiffness, damping, mid-span
@@ -704,6 +795,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     n_fast_total = fast_girder.shape[0]
     nm = newmark_coefficients(dt, gamma, beta)
     layered = supports[1].shape[0] > 0 and supports[1].max() > 0
+    rigid = n_w > 0 and hertz_g[0] == 0.0  # G = 0: rigid contact (every wheel)
 
     acc = np.zeros(n_v)
     acc_prev = np.zeros(n_v)
@@ -740,7 +832,9 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             r = _interp_lane(r_grid, r_x0, r_dx, x_lead0 - wheel_offset[w], lane, n_lanes)
             delta = x_veh[wheel_dof[w] * n_lanes + lane] - zr - r
             pw = 0.0
-            if delta > 0:
+            if rigid:  # the static start is in equilibrium: P = P0
+                pw = p_static[w]
+            elif delta > 0:
                 t = delta / hertz_g[w]
                 pw = t * math.sqrt(t)
             force[w * n_lanes + lane] = pw
@@ -776,9 +870,30 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         else:
             fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
         rail_free_step(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
-        status = wheel_rail_contact(
-            lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, diverge, pl, fail
-        )
+        if rigid:
+            status = rigid_wheel_contact(
+                lanes,
+                vehicle,
+                excitation,
+                rail_factor,
+                x_lead,
+                elem,
+                shp,
+                x_veh,
+                v_veh,
+                acc,
+                x_new,
+                v_new,
+                y,
+                force,
+                nm,
+                diverge,
+                fail,
+            )
+        else:
+            status = wheel_rail_contact(
+                lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, diverge, pl, fail
+            )
         if status != STATUS_OK:
             fail[0] = step
             return status

@@ -60,6 +60,7 @@ def numerics_of(ctx: StudyContext) -> Numerics:
         a.divergence_factor,
         rail_gamma=a.rail_newmark_gamma,
         rail_beta=a.rail_newmark_beta,
+        contact=a.contact,
     )
 
 

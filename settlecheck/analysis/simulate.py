@@ -7,6 +7,7 @@ only in their excitation together (lanes, docs/theory.md, 'Time integration'); :
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Sequence
@@ -143,6 +144,10 @@ def check_stability(numerics: Numerics, track: TrackModel, veh: VehicleModel) ->
             f"largest step at which the moving rail window is stable for this gamma; use dt_s <= {dt_max:g} s"
             + ("" if gamma >= DISSIPATIVE_GAMMA else f" or rail_newmark_gamma >= {DISSIPATIVE_GAMMA}")
         )
+    if numerics.contact not in ("hertz", "rigid"):
+        raise NumericalError(f"contact must be 'hertz' or 'rigid', got {numerics.contact!r}")
+    if numerics.contact == "rigid":
+        return  # the wheelsets are implicit with the rail: no explicit contact limit
     p0 = float(np.max(veh.static_load))
     g = float(np.min(veh.hertz_g))
     k_h = 1.5 * p0 ** (1 / 3) / g
@@ -300,6 +305,8 @@ def run_lanes(
         numerics.rail_gamma,
         numerics.rail_beta,
     )
+    if numerics.contact == "rigid":  # G = 0 is the kernel's rigid contact; static start without compression
+        veh = dataclasses.replace(veh, hertz_g=np.zeros_like(veh.hertz_g))
     fw = sup.fast_stack[lay.fast0 : lay.fast0 + lay.n_bays + 1]
     if sup.layered:
         u_static, zr = static_rail_on_seats(veh, win, lay.x0, x_lead0, track.k_p, sup.series_stiffness[fw])

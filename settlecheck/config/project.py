@@ -295,6 +295,12 @@ class AnalysisSpec:
         doc="bridge: the girders +- evaluation_margin_m; transitions: also every track-section boundary +- the margin",
     )
     method: str = spec("method", default="superposition", choices=("superposition", "brute-force"))
+    contact: str = spec(
+        "contact",
+        default="hertz",
+        choices=("hertz", "rigid"),
+        doc="wheel-rail contact: Hertz spring, or rigid (wheel follows rail + profile, force from equilibrium)",
+    )
     reference_settlement: float = spec(
         "reference_settlement_mm", unit=MM, gt=0, default=0.010, doc="d_ref of the per-unit-settlement run"
     )

@@ -119,6 +119,9 @@ class Numerics:
         Newmark parameters of the rail [-]; gamma = 1/2, beta = 1/4 is the trapezoidal rule, gamma > 1/2 with
         beta = (gamma + 1/2)^2 / 4 is slightly dissipative at high frequencies (the default, 0.505, with dt =
         2e-4 s: every index within 0.4 % of a dt = 2.5e-5 s reference on the benchmark cases).
+    contact : {'hertz', 'rigid'}
+        Wheel-rail contact: the Hertz spring, or rigid contact (the wheel follows rail + profile while the force
+        is compressive, the wheelsets implicit with the rail; docs/theory.md, 'Wheel–rail contact').
     """
 
     dt: float = _DEFAULTS.dt
@@ -129,6 +132,7 @@ class Numerics:
     fixed_domain: bool = False
     rail_gamma: float = _DEFAULTS.rail_newmark_gamma
     rail_beta: float = _DEFAULTS.rail_newmark_beta
+    contact: str = _DEFAULTS.contact
 
 
 def effective_rail_matrix(win: railmod.RailWindow, dt: float, gamma: float, beta: float) -> np.ndarray:

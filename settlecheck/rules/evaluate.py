@@ -88,6 +88,10 @@ class Outcome:
         return {STATUS_PASS: True, STATUS_FAIL: False}.get(self.status)
 
 
+WHEEL_FORCE_INDICES = ("wheel_unloading_rate", "wheel_rail_force")
+"""Indices computed from the wheel-rail forces (refused with rigid contact)."""
+
+
 def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
     """All rules of the project's rule sets with overrides applied (unknown override ids are errors)."""
     from settlecheck.errors import InputError
@@ -100,6 +104,17 @@ def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
             ov = (spec.overrides or {}).get(r.id)
             lim = r.limit_si if ov is None else ov * UNIT_TO_SI[r.unit]
             out.append(ActiveRule(r, rs.ruleset.id, lim, ov))
+    if rp.project.analysis.contact == "rigid":
+        bad = [a for a in out if a.rule.index in WHEEL_FORCE_INDICES]
+        if bad:
+            raise InputError(
+                rp.file,
+                "analysis.contact",
+                f"value 'rigid' with wheel-force rules ({', '.join(a.id for a in bad)}): rigid contact gives the "
+                "car-body and girder response, but its wheel forces carry spurious oscillations at the rail-element "
+                "passing frequency (docs/theory.md, 'Wheel–rail contact'); allowed: 'hertz', or rule sets without "
+                f"the indices {', '.join(WHEEL_FORCE_INDICES)}",
+            )
     ids = {a.id for a in out}
     for rid, val in (spec.overrides or {}).items():
         if rid not in ids:
