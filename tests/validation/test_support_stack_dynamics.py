@@ -12,6 +12,10 @@ Asserted:
 * static deflection: a car crawling at 2 m/s over the embankment stack deflects the rail under its leading
   wheel as springs in series on a beam on discrete supports (closed form with the influence function of a
   simply supported beam, docs/theory.md 'Settlement to rail deformation'), within 1e-3;
+* receptance: a harmonic point load over a support of a 120 m rail on the stacks, integrated by the kernel's
+  stages (support step, rail step, update) at dt = 1e-4 s to steady state, gives the complex receptance of the
+  frequency-domain FE solution of the same stacks (settlecheck.model.receptance.discrete_receptance) within 1 %
+  from 10 to 150 Hz, with the rail-sleeper-on-ballast resonance (52 Hz for the embankment) in the same place;
 * the pad must be the same in every stack, and the explicit-coupling limit of the support masses is checked.
 """
 
@@ -23,13 +27,15 @@ import math
 import numpy as np
 import pytest
 
-from settlecheck.analysis.simulate import Numerics, run_lanes
+from settlecheck._kernels.coupled import newmark_coefficients, rail_free_step, rail_update, support_step
+from settlecheck.analysis.simulate import Numerics, _factor, run_lanes
 from settlecheck.config import library
 from settlecheck.config.library import G_ACCEL
 from settlecheck.errors import NumericalError
 from settlecheck.excitation import geometry as G
 from settlecheck.excitation import mapping as M
 from settlecheck.model import coupled as C
+from settlecheck.model import receptance as R
 from settlecheck.model.vehicle import train_model
 from tests.conftest import chn60_track, girder, structure
 
@@ -135,3 +141,53 @@ def test_pad_must_be_uniform_and_support_masses_within_the_coupling_limit():
     sup = C.support_stacks((light,), np.zeros(len(st.fast_x), dtype=np.int64))
     with pytest.raises(NumericalError, match=r"dt\*sqrt\(k/m\) = 1\.6"):
         _run(veh, st, x, prof, sup)
+
+
+def _time_domain_receptance(stack, f_hz, dt=1e-4, epb=2, n_bays=200, gamma=0.505, periods=60):
+    """Receptance [m/N] over the middle support from the kernel stages: unit load sin(2 pi f t), steady state
+    fitted over the last 20 periods (u = Im(alpha e^{i w t}))."""
+    beta = (gamma + 0.5) ** 2 / 4
+    tr = chn60_track()
+    kp, cp = stack.layers[0].stiffness, stack.layers[0].damping
+    win, lower, dinv, _, _ = _factor(tr.ei, tr.mass_per_length, kp, cp, 0.6, epb, n_bays, dt, gamma, beta)
+    n, sd, nf = win.n_dof, 2 * epb, n_bays + 1
+    sup = C.support_stacks((stack,), np.zeros(nf, dtype=np.int64))
+    inv = C.support_newmark_inverse(sup, dt, gamma, beta)
+    supports = (sup.fast_stack, sup.n_masses, sup.mass, sup.k, sup.c, inv, *(np.zeros(2 * nf) for _ in range(3)))
+    z1 = np.zeros((1, 1))
+    girders = (-np.ones(nf, dtype=np.int64), np.zeros((nf, 1)), np.ones((1, 1)), z1, z1, z1)
+    nm = newmark_coefficients(dt, gamma, beta)
+    u, ud, udd, y, wb, fext = (np.zeros(n) for _ in range(6))
+    zb, zbd, q = np.zeros(nf), np.zeros(nf), np.zeros(1)
+    load = (n_bays // 2) * sd
+    w = 2 * np.pi * f_hz
+    t = (np.arange(int(round(periods / f_hz / dt))) + 1) * dt
+    hist = np.empty(len(t))
+    for s, ts in enumerate(t):
+        support_step((0,), girders, supports, 0, sd, kp, cp, nm, dt, u, ud, udd, q, q, zb, zbd, fext)
+        fext[load] += math.sin(w * ts)
+        rail_free_step((0,), (lower, dinv, win.mass), nm, u, ud, udd, wb, y, fext)
+        rail_update(u, ud, udd, y, dt, gamma, nm)
+        hist[s] = u[load]
+    m = t > t[-1] - 20 / f_hz
+    c = np.linalg.lstsq(np.stack([np.sin(w * t[m]), np.cos(w * t[m])], 1), hist[m], rcond=None)[0]
+    return c[0] + 1j * c[1]
+
+
+@pytest.mark.parametrize("stack, freqs", [(EMB, (10.0, 30.0, 52.0, 80.0, 150.0)), (DECK, (30.0, 80.0))])
+def test_time_domain_receptance_equals_the_frequency_domain_solution(stack, freqs):
+    tr = chn60_track()
+    td = np.array([_time_domain_receptance(stack, f) for f in freqs])
+    fd = R.discrete_receptance(
+        tr.ei,
+        tr.mass_per_length,
+        stack,
+        0.6,
+        2 * np.pi * np.array(freqs),
+        position="support",
+        n_bays=200,
+        elements_per_bay=2,
+    )
+    assert np.max(np.abs(td - fd) / np.abs(fd)) < 1e-2
+    if stack is EMB:  # the rail-sleeper-on-ballast resonance
+        assert abs(td[2]) > 2 * max(abs(td[1]), abs(td[3]))
