@@ -408,7 +408,7 @@ def transition_wheel_forces(h: dict) -> str:
         ax.axhline(h["p0_kN"], color="0.3", linestyle=":", linewidth=0.8, label="static wheel load P₀")
         for xb, before, after in h["boundaries"]:
             if a <= xb <= b:
-                ax.axvline(xb, color="#b00000", linewidth=0.9, linestyle="--", label="track section boundary")
+                ax.axvline(xb, color="#b00000", linewidth=0.9, linestyle="--", label="section boundary")
                 ax.annotate(
                     f"{before} | {after}",
                     (xb, 1.0),

@@ -222,10 +222,40 @@ def vehicle_tables(rp) -> list[dict]:
     return tables
 
 
+def _support_row(rp) -> dict:
+    """The rail-support row of the model table: the fastener, or the support stacks of the track sections."""
+    f = rp.fastener
+    if not rp.project.track.sections:
+        return {
+            "component": "fastener",
+            "model": "discrete linear spring-dashpot per rail seat between rail and girder (or ground)",
+            "data": f"{f.id}: k_p = {f.stiffness / 1e6:.4g} MN/m, c_p = {f.damping / 1e3:.4g} kN s/m, "
+            f"spacing {f.spacing:g} m",
+        }
+    parts = []
+    for sec, st in zip(rp.project.track.sections, rp.stacks):
+        where = (
+            sec.region
+            or f"{sec.from_x if sec.from_x is not None else '-inf'} to {sec.to_x if sec.to_x is not None else 'inf'} m"
+        )
+        layers = " – ".join(
+            f"{la.name} {la.stiffness / 1e6:.4g} MN/m"
+            + (f" – {la.mass_below:g} kg {la.mass_below_name}".rstrip() if la.mass_below is not None else "")
+            for la in st.layers
+        )
+        parts.append(f"{where}: {st.id} ({layers}; series {st.series_stiffness / 1e6:.4g} MN/m)")
+    return {
+        "component": "rail supports",
+        "model": "support stack per rail seat: up to three spring-dashpot layers with lumped masses between them, "
+        "the lowest on the girder (or ground); masses implicit per stack, coupled to the rail by the pad",
+        "data": "; ".join(parts) + f"; spacing {f.spacing:g} m",
+    }
+
+
 def model_description(rp) -> list[dict]:
     """The model's components with their data (rows: component, model, data)."""
     a = rp.project.analysis
-    r, f = rp.rail, rp.fastener
+    r = rp.rail
     n_modes = sorted({g.modes for ln in rp.lines for g in ln.girders})
     share = HALF_VEHICLE_SHARE
     return [
@@ -242,12 +272,7 @@ def model_description(rp) -> list[dict]:
             f"window {a.window_margin:g} m beyond the first and last wheel",
             "data": f"{r.id}: EI = {r.bending_stiffness / 1e6:.3f} MN m², m = {r.mass_per_length:.2f} kg/m",
         },
-        {
-            "component": "fastener",
-            "model": "discrete linear spring-dashpot per rail seat between rail and girder (or ground)",
-            "data": f"{f.id}: k_p = {f.stiffness / 1e6:.4g} MN/m, c_p = {f.damping / 1e3:.4g} kN s/m, "
-            f"spacing {f.spacing:g} m",
-        },
+        _support_row(rp),
         {
             "component": "girder",
             "model": "simply supported Euler-Bernoulli beams by modal superposition, "
@@ -257,9 +282,14 @@ def model_description(rp) -> list[dict]:
         },
         {
             "component": "wheel-rail contact",
-            "model": "nonlinear Hertz spring P = (δ/G)^(3/2) for compression δ > 0, P = 0 otherwise "
+            "model": "rigid: the wheel follows rail + profile while the force is compressive (wheelsets implicit "
+            "with the rail), loss of contact allowed"
+            if a.contact == "rigid"
+            else "nonlinear Hertz spring P = (δ/G)^(3/2) for compression δ > 0, P = 0 otherwise "
             "(loss of contact allowed)",
-            "data": f"G from the {rp.project.track.wheel_profile} tread formula",
+            "data": "no contact compliance"
+            if a.contact == "rigid"
+            else f"G from the {rp.project.track.wheel_profile} tread formula",
         },
         {
             "component": "excitation",
