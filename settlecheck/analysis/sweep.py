@@ -84,7 +84,8 @@ def group_inputs(rp, group: Group, criteria, method: str) -> dict:
     train = next(t for t in rp.trains if t.spec.name == group.train)
     line = next(x for x in rp.lines if x.spec.name == group.line)
     p = rp.project
-    return {
+    stacks = {"stacks": [to_dict(st) for st in rp.stacks]} if rp.stacks else {}  # the section stacks' data
+    return stacks | {
         "kind": "group",
         "method": method,
         "speed": group.speed,

@@ -191,3 +191,26 @@ def test_time_domain_receptance_equals_the_frequency_domain_solution(stack, freq
     assert np.max(np.abs(td - fd) / np.abs(fd)) < 1e-2
     if stack is EMB:  # the rail-sleeper-on-ballast resonance
         assert abs(td[2]) > 2 * max(abs(td[1]), abs(td[3]))
+
+
+def test_lanes_with_stacks_equal_single_runs():
+    veh, st, geom, x, prof = _case()
+    sup = C.support_stacks((EMB, DECK), np.where((st.fast_x >= 0) & (st.fast_x < geom.end), 1, 0))
+    trk = chn60_track(k_p=PAD_K, c_p=PAD_C)
+    profiles = [prof, 0.5 * prof, -prof]
+    lanes = run_lanes(veh, trk, st, x[0], 0.025, profiles, 300 / 3.6, -60.0, 1.2, Numerics(), None, sup)
+    for k in (0, 2):
+        _close(lanes[k], _run(veh, st, x, profiles[k], sup), 1e-12)
+    assert np.max(np.abs(lanes[0].wheel_force - lanes[2].wheel_force)) > 1e3
+
+
+def test_sweep_cache_key_holds_the_stack_data():
+    from settlecheck.analysis import sweep
+    from settlecheck.config import project
+    from tests.conftest import SAMPLES
+
+    rp = project.load_project(SAMPLES / "transition.toml")
+    g = sweep.plan(rp)[0]
+    key = sweep.group_inputs(rp, g, [], "superposition")
+    soft = dataclasses.replace(rp, stacks=(_with_lower(rp.stacks[0], 50e6), *rp.stacks[1:]))
+    assert sweep.group_inputs(soft, g, [], "superposition") != key
