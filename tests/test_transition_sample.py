@@ -52,3 +52,26 @@ def test_evaluation_zone_covers_the_section_boundaries(tmp_path):
     with pytest.raises(InputError, match="run_in_m >= 50") as e:
         build_context(rp_s)
     assert e.value.key == "analysis.run_in_m"
+
+
+def test_validate_refuses_a_support_mass_beyond_the_coupling_limit(tmp_path):
+    import tomli_w
+
+    light = {
+        "id": "light",
+        "name": "light",
+        "context": "c",
+        "spacing_m": 0.6,
+        "provenance": {"source": "x", "date": "2024", "evidence": "computed"},
+        "layer": [
+            {"name": "pad", "stiffness_MN_per_m": 65, "damping_kNs_per_m": 75, "mass_below_kg": 10.0},
+            {"name": "base", "stiffness_MN_per_m": 120, "damping_kNs_per_m": 60},
+        ],
+    }
+    (tmp_path / "light.toml").write_text(tomli_w.dumps(light))
+    text = (SAMPLES / "transition.toml").read_text().replace('"sleeper_on_deck_zhai2004"', '"light.toml"')
+    text = text.replace("run_in_m = 60.0", "run_in_m = 60.0\ndt_s = 5e-4")
+    (tmp_path / "p.toml").write_text(text)
+    r = CliRunner().invoke(main, ["validate", str(tmp_path / "p.toml")])
+    assert r.exit_code == 2, r.output
+    assert "analysis.dt_s" in r.output and "dt*sqrt(k/m) = 1.27 > 1" in r.output
