@@ -9,16 +9,20 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
    (0 on the first step), gives their displacements and velocities at t_{n+1};
 3. :func:`wheel_shape_functions` -- element and Hermite shape functions under each wheel;
 4. :func:`fastener_loads` -- girder motion under each window fastener, as loads k_p z_b + c_p zd_b on the
-   rail;
+   rail; with support stacks :func:`support_step` instead: one Newmark step of the lumped support masses
+   (implicit in their layers, the rail at its predictor, the girder predicted), the load from the top mass
+   (docs/theory.md, 'Support stacks'); their state shifts with the window (:func:`shift_supports`);
 5. :func:`rail_free_step` -- rail: Newmark (gamma, beta) with the constant effective matrix
    K + M/(beta dt^2) + gamma/(beta dt) C, factorised once (banded LDL^T, reciprocal pivots); the RHS
    assembly is fused with the forward substitution. This is the rail step *without* wheel loads;
 6. :func:`wheel_rail_contact` -- Hertz contact P = (delta/G) sqrt(delta/G) for delta > 0, else 0, solved
    **implicitly with respect to the rail**: a wheel load P adds P K_eff^-1 N to the free rail step (local,
    precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by Newton from
-   an extrapolated warm start (all lanes at once); wheels in turn, each seeing the corrections of the ones before it;
+   an extrapolated warm start (all lanes at once); wheels in turn, each seeing the corrections of the ones
+   before it (rigid contact: :func:`rigid_wheel_contact`, the wheelsets implicit with the rail);
 7. :func:`rail_update` -- Newmark velocity and acceleration update;
-8. :func:`girder_accelerations`, :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
+8. :func:`girder_accelerations` (:func:`support_girder_accelerations` with stacks: the lowest-layer forces),
+   :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
 9. :func:`record` -- block-averaged outputs (a boxcar anti-alias filter before decimation).
 
 Lanes: one call advances ``L`` runs that share the train, speed, line and numerics and differ only in their
@@ -40,6 +44,9 @@ import math
 import numpy as np
 
 from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS_OK, STATUS_WINDOW, jit_noalias
+
+MAX_SUPPORT_MASSES = 2
+"""Lumped masses per support stack (three layers) [-]; the support state holds this many per window fastener."""
 
 _U = np.uint64
 """Flat indices into lane arrays are cast to unsigned: they are never negative, and numba then drops the
@@ -433,6 +440,95 @@ def wheel_rail_contact(
 
 
 @jit_noalias
+def rigid_wheel_contact(
+    lanes,
+    vehicle,
+    excitation,
+    rail_factor,
+    x_lead,
+    elem,
+    shp,
+    x_veh,
+    v_veh,
+    acc,
+    x_new,
+    v_new,
+    y,
+    force,
+    nm,
+    diverge,
+    fail,
+):
+    """Rigid wheel-rail contact at t_{n+1} (docs/theory.md, 'Wheel–rail contact'): while in contact the wheel
+    follows the rail and the profile, z_w = z_r + r, with the force from equilibrium.
+
+    The wheelsets are integrated with the rail's Newmark scheme, implicitly with the rail: from the wheel's
+    state at t_n, z_w = zh + beta dt^2 a, v_w = vh + gamma dt a, m_w a = R - beta dt^2 K_ww a - gamma dt C_ww a
+    - P (R: gravity and the suspension forces with the other DOFs at their predicted state, K_ww, C_ww the
+    wheel's own suspension terms), and z_r = N^T y_free + g P. The constraint gives P = (z_fly - N^T y_free - r)
+    / (g + beta dt^2 / m*), m* = m_w + beta dt^2 K_ww + gamma dt C_ww, z_fly = zh + beta dt^2 R / m* the free
+    flight; P < 0 is loss of contact (P = 0, the wheel flies). Overwrites the wheel DOFs of ``x_new``,
+    ``v_new`` (Zhai's prediction there is not used) and adds P K_eff^-1 N to ``y``. Returns a status code."""
+    n_lanes = len(lanes)
+    v_mass, v_k, v_c, v_grav, nz_row, nz_col = vehicle[0], vehicle[1], vehicle[2], vehicle[3], vehicle[4], vehicle[5]
+    wheel_dof, wheel_offset, p_static = vehicle[6], vehicle[7], vehicle[9]
+    r_grid, r_x0, r_dx = excitation
+    resp_cols, resp_half, elems_per_bay = rail_factor[3], rail_factor[4], rail_factor[5]
+    n_cols = 2 * resp_half + 4
+    nd = v_mass.shape[1]
+    a0, a1, a2 = nm[0], nm[1], nm[2]
+    bdt2 = 1.0 / a0  # beta dt^2
+    gdt = a1 / a0  # gamma dt
+    dt = a2 / a0
+    half_b = 0.5 * dt * dt - bdt2  # (1/2 - beta) dt^2
+    for w in range(wheel_dof.shape[0]):
+        e = elem[w]
+        t_el = e % elems_per_bay
+        base = 2 * e - resp_half
+        gc = 0.0
+        for k in range(4):
+            for m2 in range(4):
+                gc += shp[w, k] * shp[w, m2] * resp_cols[t_el, k, resp_half + m2]
+        xw = x_lead - wheel_offset[w]
+        dw = wheel_dof[w]
+        c = dw // nd
+        i = dw - c * nd
+        kww, cww = v_k[c, i, i], v_c[c, i, i]
+        m_star = v_mass[c, i] + bdt2 * kww + gdt * cww
+        for lane in range(n_lanes):
+            rw = _U(dw * n_lanes + lane)
+            zh = x_veh[rw] + dt * v_veh[rw] + half_b * acc[rw]
+            vh = v_veh[rw] + (dt - gdt) * acc[rw]
+            res = v_grav[c, i] - kww * zh - cww * vh
+            for z in range(nz_row.shape[0]):
+                if nz_row[z] == i and nz_col[z] != i:
+                    rj = _U((c * nd + nz_col[z]) * n_lanes + lane)
+                    res -= v_k[c, i, nz_col[z]] * x_new[rj] + v_c[c, i, nz_col[z]] * v_new[rj]
+            z_free = 0.0
+            for k in range(4):
+                z_free += shp[w, k] * y[_U((2 * e + k) * n_lanes + lane)]
+            r = _interp_lane(r_grid, r_x0, r_dx, xw, lane, n_lanes)
+            p = (zh + bdt2 * res / m_star - z_free - r) / (gc + bdt2 / m_star)
+            if not p > 0.0:
+                p = 0.0
+            if not (p < diverge * p_static[w]):
+                fail[1] = w
+                fail[2] = lane
+                return STATUS_CONTACT_FORCE if p == p else STATUS_NON_FINITE
+            aw = (res - p) / m_star
+            x_new[rw] = zh + bdt2 * aw
+            v_new[rw] = vh + gdt * aw
+            force[_U(w * n_lanes + lane)] = p
+        for lane in range(n_lanes):
+            pw = force[w * n_lanes + lane]
+            for k in range(4):
+                pl_k = pw * shp[w, k]
+                for j in range(n_cols):
+                    y[_U((base + j) * n_lanes + lane)] += pl_k * resp_cols[t_el, k, j]
+    return STATUS_OK
+
+
+@jit_noalias
 def girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd):
     """Modal accelerations at t_{n+1} from the fastener forces k_p (u - z_b) + c_p (ud - zd_b) on the girders
     (docs/theory.md, 'Girders'); ``qdd`` receives them, ``modal_f`` is work space."""
@@ -452,6 +548,150 @@ def girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb,
                     r = _U(dof * n_lanes + lane)
                     s = _U(k * n_lanes + lane)
                     modal_f[_U(row + lane)] += ph * (k_p * (u[r] - zb[s]) + c_p * (ud[r] - zbd[s]))
+    n_g = g_mass.shape[0]
+    for g in range(n_g):
+        for m in range(n_m):
+            row = (g * n_m + m) * n_lanes
+            for lane in range(n_lanes):
+                r = _U(row + lane)
+                qdd[r] = (modal_f[r] - g_c[g, m] * qd_new[r] - g_k[g, m] * q_new[r]) / g_mass[g, m]
+
+
+@jit_noalias
+def shift_supports(lanes, zs, zsd, zsdd):
+    """Shift the support-mass state by one fastener towards the rear, with the rail window; the entering
+    support starts at rest in the unloaded state (z = zd = zdd = 0), like the entering rail nodes."""
+    n_lanes = len(lanes)
+    ns = MAX_SUPPORT_MASSES * n_lanes
+    n = zs.shape[0]
+    for i in range(n - ns):
+        zs[i] = zs[i + ns]
+        zsd[i] = zsd[i + ns]
+        zsdd[i] = zsdd[i + ns]
+    for i in range(n - ns, n):
+        zs[i] = 0.0
+        zsd[i] = 0.0
+        zsdd[i] = 0.0
+
+
+@jit_noalias
+def support_step(
+    lanes, girders, supports, fast0, shift_dofs, k_p, c_p, nm, dt, u, ud, udd, q_new, qd_new, zb, zbd, fext
+):
+    """Support stacks under the window fasteners: girder motion under each fastener (zb, zbd), one Newmark step
+    of the lumped support masses, and the rail load of the pad (docs/theory.md, 'Support stacks').
+
+    The masses of one stack form a chain (pad, mass 0, layer 1, mass 1, layer 2) on the girder or the ground;
+    each step solves their Newmark equations implicitly with the precomputed inverse of the effective matrix
+    of the stack (``supports[5]``), the girder under the stack at its predicted state, and the rail at the
+    fastener at the first-order predictor u + dt ud, ud + dt udd (a partitioned step: the rail then sees the
+    top mass as it sees the girder on a one-layer support). A stack without masses is the one-layer path:
+    the pad rests on the girder. fext = k_p z_top + c_p (zd_top + c1 u + c2 ud + c3 udd) on the fastener w DOFs
+    (k_p, c_p: the pad of every stack).
+    """
+    n_lanes = len(lanes)
+    fast_girder, fast_phi = girders[0], girders[1]
+    fast_stack, st_nm, st_mass, st_k, st_c, st_dinv, zs, zsd, zsdd = supports
+    n_m = fast_phi.shape[1]
+    a0, a2, a3, c1, c2, c3 = nm[0], nm[2], nm[3], nm[4], nm[5], nm[6]
+    gamma_dt = nm[1] * (1.0 / nm[2]) * dt  # gamma dt (a1 / a2 = gamma)
+    for k in range(zb.shape[0] // n_lanes):
+        jg = fast0 + k
+        g = fast_girder[jg]
+        s = fast_stack[jg]
+        nms = st_nm[s]
+        kl = k * n_lanes
+        for lane in range(n_lanes):
+            zb[_U(kl + lane)] = 0.0
+            zbd[_U(kl + lane)] = 0.0
+        if g >= 0:
+            for m in range(n_m):
+                ph = fast_phi[jg, m]
+                row = (g * n_m + m) * n_lanes
+                for lane in range(n_lanes):
+                    zb[_U(kl + lane)] += ph * q_new[_U(row + lane)]
+                    zbd[_U(kl + lane)] += ph * qd_new[_U(row + lane)]
+        dof = k * shift_dofs * n_lanes
+        sb = k * MAX_SUPPORT_MASSES * n_lanes
+        if nms == 0:
+            for lane in range(n_lanes):
+                r = _U(dof + lane)
+                b = _U(kl + lane)
+                fext[r] = k_p * zb[b] + c_p * (zbd[b] + c1 * u[r] + c2 * ud[r] + c3 * udd[r])
+            continue
+        # chain constants of this stack: C_s = [[c0 + c1, -c1], [-c1, c1 + c2]] (one mass: [[c0 + c1]])
+        m0, m1 = st_mass[s, 0], st_mass[s, 1]
+        k0, k1, k2 = st_k[s, 0], st_k[s, 1], st_k[s, 2]
+        e0, e1, e2 = st_c[s, 0], st_c[s, 1], st_c[s, 2]
+        d00, d01, d10, d11 = st_dinv[s, 0, 0], st_dinv[s, 0, 1], st_dinv[s, 1, 0], st_dinv[s, 1, 1]
+        for lane in range(n_lanes):
+            r = _U(dof + lane)
+            b = _U(kl + lane)
+            j0 = _U(sb + lane)
+            j1 = _U(sb + n_lanes + lane)
+            h0 = c1 * zs[j0] + c2 * zsd[j0] + c3 * zsdd[j0]
+            rhs0 = m0 * (a0 * zs[j0] + a2 * zsd[j0] + a3 * zsdd[j0]) + (e0 + e1) * h0
+            rhs0 += k0 * (u[r] + dt * ud[r]) + e0 * (ud[r] + dt * udd[r])
+            if nms == 1:
+                rhs0 += k1 * zb[b] + e1 * zbd[b]
+                x0 = d00 * rhs0
+            else:
+                h1 = c1 * zs[j1] + c2 * zsd[j1] + c3 * zsdd[j1]
+                rhs0 -= e1 * h1
+                rhs1 = m1 * (a0 * zs[j1] + a2 * zsd[j1] + a3 * zsdd[j1]) + (e1 + e2) * h1 - e1 * h0
+                rhs1 += k2 * zb[b] + e2 * zbd[b]
+                x0 = d00 * rhs0 + d01 * rhs1
+                x1 = d10 * rhs0 + d11 * rhs1
+                a_new = a0 * (x1 - zs[j1]) - a2 * zsd[j1] - a3 * zsdd[j1]
+                zsd[j1] += (dt - gamma_dt) * zsdd[j1] + gamma_dt * a_new
+                zsdd[j1] = a_new
+                zs[j1] = x1
+            a_new = a0 * (x0 - zs[j0]) - a2 * zsd[j0] - a3 * zsdd[j0]
+            zsd[j0] += (dt - gamma_dt) * zsdd[j0] + gamma_dt * a_new
+            zsdd[j0] = a_new
+            zs[j0] = x0
+            fext[r] = k_p * x0 + c_p * (zsd[j0] + c1 * u[r] + c2 * ud[r] + c3 * udd[r])
+
+
+@jit_noalias
+def support_girder_accelerations(
+    lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd, fl
+):
+    """Modal accelerations at t_{n+1} from the forces of the lowest stack layers on the girders,
+    k_L (z_low - z_b) + c_L (zd_low - zd_b), z_low the lowest support mass (the rail on a one-layer support;
+    docs/theory.md, 'Support stacks'); ``qdd`` receives them, ``modal_f`` and ``fl`` (L,) are work space."""
+    n_lanes = len(lanes)
+    fast_girder, fast_phi, g_mass, g_k, g_c = girders[0], girders[1], girders[2], girders[3], girders[4]
+    fast_stack, st_nm, st_k, st_c, zs, zsd = (
+        supports[0],
+        supports[1],
+        supports[3],
+        supports[4],
+        supports[6],
+        supports[7],
+    )
+    n_m = fast_phi.shape[1]
+    modal_f[:] = 0.0
+    for k in range(zb.shape[0] // n_lanes):
+        jg = fast0 + k
+        g = fast_girder[jg]
+        if g >= 0:
+            s = fast_stack[jg]
+            nms = st_nm[s]
+            k_l, c_l = st_k[s, nms], st_c[s, nms]
+            dof = k * shift_dofs * n_lanes
+            sb = (k * MAX_SUPPORT_MASSES + nms - 1) * n_lanes
+            for lane in range(n_lanes):
+                s_b = _U(k * n_lanes + lane)
+                if nms == 0:
+                    fl[lane] = k_l * (u[_U(dof + lane)] - zb[s_b]) + c_l * (ud[_U(dof + lane)] - zbd[s_b])
+                else:
+                    fl[lane] = k_l * (zs[_U(sb + lane)] - zb[s_b]) + c_l * (zsd[_U(sb + lane)] - zbd[s_b])
+            for m in range(n_m):
+                ph = fast_phi[jg, m]
+                row = (g * n_m + m) * n_lanes
+                for lane in range(n_lanes):
+                    modal_f[_U(row + lane)] += ph * fl[lane]
     n_g = g_mass.shape[0]
     for g in range(n_g):
         for m in range(n_m):
@@ -553,7 +793,7 @@ def _scale_block(outputs, out_i, inv):
 
 
 @jit_noalias
-def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail):
+def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail, supports):
     """Run ``n_steps`` steps of ``L = len(lanes)`` coupled runs; block-averaged outputs every ``dec`` steps.
 
     Units: SI throughout (m, s, kg, N). Arguments are grouped tuples (flat per-run arrays have the lane
@@ -561,6 +801,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
 
     * ``vehicle`` = (mass (n_cars, nd), stiffness, damping (n_cars, nd, nd), gravity (n_cars, nd), nz_row,
       nz_col, wheel_dof, wheel_offset [m], hertz_g [m/N^(2/3)], static_load [N], body_dofs, bogie_dofs);
+      hertz_g = 0 is rigid contact (:func:`rigid_wheel_contact`; all wheels);
     * ``rail_factor`` = (lower, dinv, mass band, response columns, response half-width, elements per bay,
       element length [m], fastener spacing [m], k_p [N/m], c_p [N s/m], gamma, beta);
     * ``girders`` = (fastener girder index, fastener mode shapes, modal mass, stiffness, damping, mid-span
@@ -571,6 +812,12 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     * ``state`` = (x_veh, v_veh, u, ud, udd, q, qd), updated in place;
     * ``outputs`` = (out_acc (n_out, n_cars, 2, L), out_bogie (n_out, n_cars, 2, L), out_force
       (n_out, n_wheels, L), out_girder (n_out, n_girders, 2, L), out_rail (n_out, L)).
+
+    * ``supports`` = (stack index per global fastener, masses per stack (n_st,), lumped masses (n_st, 2) [kg],
+      layer stiffnesses (n_st, 3) [N/m] and dampings (n_st, 3) [N s/m] from the pad down, inverse Newmark
+      effective matrices (n_st, 2, 2) [m/N], support state z, zd, zdd (n_fast_win * 2 * L) [m, m/s, m/s^2]
+      updated in place); with no stack carrying a mass the one-layer stages run (:func:`fastener_loads`,
+      :func:`girder_accelerations`) and the support state is not touched.
 
     ``fail`` receives (step, wheel, lane) on failure. Returns a status code.
     """
@@ -599,6 +846,8 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     shift_dofs = 2 * elems_per_bay
     n_fast_total = fast_girder.shape[0]
     nm = newmark_coefficients(dt, gamma, beta)
+    layered = supports[1].shape[0] > 0 and supports[1].max() > 0
+    rigid = n_w > 0 and hertz_g[0] == 0.0  # G = 0: rigid contact (every wheel)
 
     acc = np.zeros(n_v)
     acc_prev = np.zeros(n_v)
@@ -635,7 +884,9 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             r = _interp_lane(r_grid, r_x0, r_dx, x_lead0 - wheel_offset[w], lane, n_lanes)
             delta = x_veh[wheel_dof[w] * n_lanes + lane] - zr - r
             pw = 0.0
-            if delta > 0:
+            if rigid:  # the static start is in equilibrium: P = P0
+                pw = p_static[w]
+            elif delta > 0:
                 t = delta / hertz_g[w]
                 pw = t * math.sqrt(t)
             force[w * n_lanes + lane] = pw
@@ -650,6 +901,8 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         x_lead = x_lead0 + speed * (step + 1) * dt
         while x_lead - x0 > lead_window_offset + spacing:
             shift_window(lanes, u, ud, udd, shift_dofs)
+            if layered:
+                shift_supports(lanes, supports[6], supports[7], supports[8])
             x0 += spacing
             fast0 += 1
         if fast0 + n_fast_win > n_fast_total or fast0 < 0:
@@ -663,17 +916,63 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             fail[0] = step
             fail[1] = w_out
             return STATUS_WINDOW
-        fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
+        if layered:
+            support_step(
+                lanes, girders, supports, fast0, shift_dofs, k_p, c_p, nm, dt, u, ud, udd, q_new, qd_new, zb, zbd, fext
+            )
+        else:
+            fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
         rail_free_step(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
-        status = wheel_rail_contact(
-            lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, force_prev, diverge, pl, fail
-        )
+        if rigid:
+            status = rigid_wheel_contact(
+                lanes,
+                vehicle,
+                excitation,
+                rail_factor,
+                x_lead,
+                elem,
+                shp,
+                x_veh,
+                v_veh,
+                acc,
+                x_new,
+                v_new,
+                y,
+                force,
+                nm,
+                diverge,
+                fail,
+            )
+        else:
+            status = wheel_rail_contact(
+                lanes,
+                vehicle,
+                excitation,
+                rail_factor,
+                x_lead,
+                elem,
+                shp,
+                x_new,
+                y,
+                force,
+                force_prev,
+                diverge,
+                pl,
+                fail,
+            )
         if status != STATUS_OK:
             fail[0] = step
             return status
         rail_update(u, ud, udd, y, dt, gamma, nm)
         qdd_prev[:] = qdd
-        girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd)
+        if layered:
+            support_girder_accelerations(
+                lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd, pl[0]
+            )
+        else:
+            girder_accelerations(
+                lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd
+            )
         q[:] = q_new
         qd[:] = qd_new
         acc_prev[:] = acc

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import Numerics, SimulationResult, Structure, TrackModel, run_lanes
-from settlecheck.model.coupled import structure_on_grid, track_model
+from settlecheck.config.sections import evaluation_extent, rail_pad, stack_index, stacks_of
+from settlecheck.model.coupled import SupportStacks, structure_on_grid, support_stacks
 from settlecheck.units import to_kmh, to_mm
 
 
@@ -59,12 +60,16 @@ def numerics_of(ctx: StudyContext) -> Numerics:
         a.divergence_factor,
         rail_gamma=a.rail_newmark_gamma,
         rail_beta=a.rail_newmark_beta,
+        contact=a.contact,
     )
 
 
 def track_of(ctx: StudyContext) -> TrackModel:
-    """Rail and fastener of the project (one rail)."""
-    return track_model(ctx.rp.rail, ctx.rp.fastener)
+    """Rail and rail pad of the project (one rail): the track fastener, or with track sections the common top
+    layer of their stacks (:func:`settlecheck.config.sections.require_uniform_pad`)."""
+    k_p, c_p = rail_pad(ctx.rp)
+    r = ctx.rp.rail
+    return TrackModel(r.bending_stiffness, r.mass_per_length, k_p, c_p, ctx.rp.fastener.spacing)
 
 
 def structure_of(lc: LineContext) -> Structure:
@@ -74,10 +79,22 @@ def structure_of(lc: LineContext) -> Structure:
     return lc._cache["structure"]
 
 
+def supports_of(lc: LineContext) -> SupportStacks | None:
+    """Support stacks of a line on its fastener grid (built once per line); None without track sections."""
+    if not lc.rp.project.track.sections:
+        return None
+    if "supports" not in lc._cache:
+        idx = stack_index(lc.rp.project.track.sections, lc.geom, lc.fastener_grid[0])
+        lc._cache["supports"] = support_stacks(stacks_of(lc.rp), idx)
+    return lc._cache["supports"]
+
+
 def evaluation_zone(lc: LineContext) -> tuple[float, float]:
-    """Evaluation zone: bridge +- the evaluation margin [m]."""
+    """Evaluation zone: bridge +- the evaluation margin [m]; with ``evaluation_zone = "transitions"`` the
+    track-section boundaries +- the margin too (:func:`settlecheck.config.sections.evaluation_extent`)."""
     m = lc.rp.project.analysis.evaluation_margin
-    return -m, lc.geom.end + m
+    lo, hi = evaluation_extent(lc.rp, lc.geom.end)
+    return lo - m, hi + m
 
 
 def run_case(ctx: StudyContext, case: Case) -> SimulationResult:
@@ -112,4 +129,5 @@ def run_cases(ctx: StudyContext, cases: Sequence[Case]) -> list[SimulationResult
         duration,
         numerics_of(ctx),
         [c.label for c in cases],
+        supports_of(lc),
     )

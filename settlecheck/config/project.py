@@ -63,10 +63,20 @@ class LineSpec:
     settlement_range: tuple[float, ...] = spec(
         "settlement_range_mm", unit=MM, ge=0, default=(0.0, 0.030), doc="[min, max] of the threshold search"
     )
+    rayleigh_alpha: float | None = spec(
+        "girder_rayleigh_alpha_per_s", ge=0, default=None, doc="Rayleigh C = alpha M + beta K for every girder"
+    )
+    rayleigh_beta: float | None = spec("girder_rayleigh_beta_s", ge=0, default=None, doc="Rayleigh beta (with alpha)")
 
     def _check(self, file, path):
         if (self.girder is None) == (self.girders is None):
             raise InputError(file, f"{path}.girder", "give either 'girder' with 'count' or 'girders' (a list)")
+        if (self.rayleigh_alpha is None) != (self.rayleigh_beta is None):
+            raise InputError(
+                file,
+                f"{path}.girder_rayleigh_{'beta_s' if self.rayleigh_beta is None else 'alpha_per_s'}",
+                "missing: Rayleigh damping needs both girder_rayleigh_alpha_per_s and girder_rayleigh_beta_s",
+            )
         if self.girder is not None and self.count is None:
             raise InputError(file, f"{path}.count", "missing required key (number of girders of type 'girder')")
         n = self.n_girders
@@ -278,7 +288,19 @@ class AnalysisSpec:
     evaluation_margin: float = spec(
         "evaluation_margin_m", ge=0, default=30.0, doc="evaluation zone = bridge +- this margin"
     )
+    evaluation_zone: str = spec(
+        "evaluation_zone",
+        default="bridge",
+        choices=("bridge", "transitions"),
+        doc="bridge: the girders +- evaluation_margin_m; transitions: also every track-section boundary +- the margin",
+    )
     method: str = spec("method", default="superposition", choices=("superposition", "brute-force"))
+    contact: str = spec(
+        "contact",
+        default="hertz",
+        choices=("hertz", "rigid"),
+        doc="wheel-rail contact: Hertz spring, or rigid (wheel follows rail + profile, force from equilibrium)",
+    )
     reference_settlement: float = spec(
         "reference_settlement_mm", unit=MM, gt=0, default=0.010, doc="d_ref of the per-unit-settlement run"
     )
@@ -527,6 +549,10 @@ def resolve(proj: Project, file: str, base_dir: Path, sha: str) -> ResolvedProje
             )
             for n in names
         )
+        if ln.rayleigh_alpha is not None:  # the line's Rayleigh damping replaces the girders' damping
+            gs = tuple(
+                dataclasses.replace(g, rayleigh_alpha=ln.rayleigh_alpha, rayleigh_beta=ln.rayleigh_beta) for g in gs
+            )
         lines.append(ResolvedLine(ln, gs))
     trains = []
     for i, fl in enumerate(proj.fleet):

@@ -145,6 +145,7 @@ def girder_frequency_rows(rp) -> list[dict]:
                     "ei_nm2": g.bending_stiffness,
                     "mass_kg_m": g.mass_per_length,
                     "damping_ratio": g.damping_ratio,
+                    "rayleigh": (g.rayleigh_alpha, g.rayleigh_beta) if g.rayleigh else None,
                     "frequencies_hz": [float(x) for x in f[: g.modes]],
                     "stored_f1_hz": g.first_frequency_hz,
                     "estimated": g.estimated,
@@ -221,10 +222,40 @@ def vehicle_tables(rp) -> list[dict]:
     return tables
 
 
+def _support_row(rp) -> dict:
+    """The rail-support row of the model table: the fastener, or the support stacks of the track sections."""
+    f = rp.fastener
+    if not rp.project.track.sections:
+        return {
+            "component": "fastener",
+            "model": "discrete linear spring-dashpot per rail seat between rail and girder (or ground)",
+            "data": f"{f.id}: k_p = {f.stiffness / 1e6:.4g} MN/m, c_p = {f.damping / 1e3:.4g} kN s/m, "
+            f"spacing {f.spacing:g} m",
+        }
+    parts = []
+    for sec, st in zip(rp.project.track.sections, rp.stacks):
+        where = (
+            sec.region
+            or f"{sec.from_x if sec.from_x is not None else '-inf'} to {sec.to_x if sec.to_x is not None else 'inf'} m"
+        )
+        layers = " – ".join(
+            f"{la.name} {la.stiffness / 1e6:.4g} MN/m"
+            + (f" – {la.mass_below:g} kg {la.mass_below_name}".rstrip() if la.mass_below is not None else "")
+            for la in st.layers
+        )
+        parts.append(f"{where}: {st.id} ({layers}; series {st.series_stiffness / 1e6:.4g} MN/m)")
+    return {
+        "component": "rail supports",
+        "model": "support stack per rail seat: up to three spring-dashpot layers with lumped masses between them, "
+        "the lowest on the girder (or ground); masses implicit per stack, coupled to the rail by the pad",
+        "data": "; ".join(parts) + f"; spacing {f.spacing:g} m",
+    }
+
+
 def model_description(rp) -> list[dict]:
     """The model's components with their data (rows: component, model, data)."""
     a = rp.project.analysis
-    r, f = rp.rail, rp.fastener
+    r = rp.rail
     n_modes = sorted({g.modes for ln in rp.lines for g in ln.girders})
     share = HALF_VEHICLE_SHARE
     return [
@@ -241,12 +272,7 @@ def model_description(rp) -> list[dict]:
             f"window {a.window_margin:g} m beyond the first and last wheel",
             "data": f"{r.id}: EI = {r.bending_stiffness / 1e6:.3f} MN m², m = {r.mass_per_length:.2f} kg/m",
         },
-        {
-            "component": "fastener",
-            "model": "discrete linear spring-dashpot per rail seat between rail and girder (or ground)",
-            "data": f"{f.id}: k_p = {f.stiffness / 1e6:.4g} MN/m, c_p = {f.damping / 1e3:.4g} kN s/m, "
-            f"spacing {f.spacing:g} m",
-        },
+        _support_row(rp),
         {
             "component": "girder",
             "model": "simply supported Euler-Bernoulli beams by modal superposition, "
@@ -256,9 +282,14 @@ def model_description(rp) -> list[dict]:
         },
         {
             "component": "wheel-rail contact",
-            "model": "nonlinear Hertz spring P = (δ/G)^(3/2) for compression δ > 0, P = 0 otherwise "
+            "model": "rigid: the wheel follows rail + profile while the force is compressive (wheelsets implicit "
+            "with the rail), loss of contact allowed"
+            if a.contact == "rigid"
+            else "nonlinear Hertz spring P = (δ/G)^(3/2) for compression δ > 0, P = 0 otherwise "
             "(loss of contact allowed)",
-            "data": f"G from the {rp.project.track.wheel_profile} tread formula",
+            "data": "no contact compliance"
+            if a.contact == "rigid"
+            else f"G from the {rp.project.track.wheel_profile} tread formula",
         },
         {
             "component": "excitation",
@@ -282,8 +313,13 @@ def damping_assumptions(rp) -> list[dict]:
         rows.append(
             {
                 "part": f"girder {g['id']}",
-                "assumption": f"modal damping ratio ζ = {g['damping_ratio']:.3g} in every mode (stiffness-"
-                "independent, as in the girder data)",
+                "assumption": (
+                    f"Rayleigh damping C = αM + βK, α = {g['rayleigh'][0]:.4g} 1/s, β = {g['rayleigh'][1]:.4g} s "
+                    "(ζ_n = α/(2ω_n) + βω_n/2)"
+                    if g["rayleigh"]
+                    else f"modal damping ratio ζ = {g['damping_ratio']:.3g} in every mode (stiffness-"
+                    "independent, as in the girder data)"
+                ),
             }
         )
     for t in vehicle_tables(rp):
@@ -487,3 +523,50 @@ def governing_channel(study, case, res) -> dict | None:
     out["girder_mm"] = {f"girder {g + 1}": to_mm(res.girder_disp[:, g]) for g in range(res.girder_disp.shape[1])}
     out["title"] = f"{rule['rule_id']}: {out['channel']}"
     return out
+
+
+def transition_run(study) -> dict | None:
+    """Wheel-force history across the track sections (the abutment transitions) of a project with
+    ``[[track.section]]``: one full run of the first train at its highest speed over the first line, smooth
+    track, at the design settlement (0 without one); None without sections.
+
+    Returns
+    -------
+    dict or None
+        ``x_wheel`` and ``wheel_kN`` of the first car's wheels (position [m], force [kN]), ``p0_kN``,
+        ``zone`` [m], ``boundaries`` [(x [m], stack id before, stack id after)], ``supports_x`` [m] and the
+        case (``train``, ``speed_kmh``, ``line``, ``settlement_mm``).
+    """
+    from settlecheck.analysis.cases import Case, evaluation_zone, run_case
+    from settlecheck.config.sections import stack_index, stacks_of
+
+    ctx = study.context
+    rp = ctx.rp
+    secs = rp.project.track.sections
+    if not secs:
+        return None
+    t = rp.trains[0]
+    ln = rp.lines[0]
+    lc = ctx.lines[ln.spec.name]
+    d = rp.project.project.design_settlement or 0.0
+    case = Case(t.spec.name, max(t.spec.speed_list), ln.spec.name, d, None)
+    res = run_case(ctx, case)
+    per_car = res.wheel_force.shape[1] // res.carbody_acc.shape[1]
+    xw = res.wheel_x()
+    fx = lc.fastener_grid[0]
+    idx = stack_index(secs, lc.geom, fx)
+    stacks = stacks_of(rp)
+    change = np.nonzero(np.diff(idx))[0]
+    bounds = [(0.5 * (fx[j] + fx[j + 1]), stacks[idx[j]].id, stacks[idx[j + 1]].id) for j in change]
+    return {
+        "x_wheel": {f"wheel {w + 1}": xw[:, w] for w in range(per_car)},
+        "wheel_kN": {f"wheel {w + 1}": res.wheel_force[:, w] / 1e3 for w in range(per_car)},
+        "p0_kN": float(res.static_load[0] / 1e3),
+        "zone": evaluation_zone(lc),
+        "boundaries": bounds,
+        "supports_x": lc.geom.support_x.tolist(),
+        "train": t.spec.name,
+        "speed_kmh": float(to_kmh(case.speed)),
+        "line": ln.spec.name,
+        "settlement_mm": float(to_mm(d)),
+    }
