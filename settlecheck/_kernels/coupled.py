@@ -967,7 +967,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         qdd_prev[:] = qdd
         if layered:
             support_girder_accelerations(
-                lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd, pl[0]
+                lanes, girders, supports, fast0, shift_dofs, u, ud, zb, zbd, q_new, qd_new, modal_f, qdd, pl[:n_lanes]
             )
         else:
             girder_accelerations(
