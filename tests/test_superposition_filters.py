@@ -61,3 +61,16 @@ def test_filters_run_once_per_channel_and_spec(monkeypatch):
     for d in np.linspace(0.0, 0.03, 25):
         ix.wheel_unloading_rate(Combined(r0, g, d), (-30.0, 100.0), SPECS[1])
     assert len(calls) == 2  # r0 and g, once each
+
+
+def test_zone_selection_runs_once_per_base_run(monkeypatch):
+    r0, s0, s1 = _result(1), _result(2), _result(3)
+    g = unit_response(s1, s0, 1e-5)
+    calls = []
+    real = ix.select_zone
+    monkeypatch.setattr(ix, "select_zone", lambda *a, **k: calls.append(a[2]) or real(*a, **k))
+    for d in np.linspace(0.0, 0.03, 25):
+        comb = Combined(r0, g, d)
+        ix.carbody_acceleration(comb, (-30.0, 100.0), "bogie", SPECS[1])
+        ix.wheel_unloading_rate(comb, (-30.0, 100.0), SPECS[1])
+    assert calls == ["carbody_acc", "carbody_acc", "wheel_force", "wheel_force"]  # r0 and g, once each

@@ -155,12 +155,20 @@ def carbody_acceleration(res, zone, location: str = "bogie", filt: FilterSpec = 
     return float(np.max(np.abs(sig), initial=0.0))
 
 
-def wheel_unloading_rate(res, zone, filt: FilterSpec = FilterSpec()) -> float:
-    """max over wheels and time of (P0 - P(t)) / P0, positive part only (static-load form) [-]."""
+def unloading_samples(res, zone, filt: FilterSpec = FilterSpec()) -> np.ndarray:
+    """(P0 - P) / P0 of every wheel-force sample inside the evaluation zone [-]. A superposed result gives
+    it as one affine combination (the ratio is affine in P, so it is r0's ratio plus d times g's)."""
+    own = getattr(res, "unloading_samples", None)
+    if own is not None:
+        return own(zone, filt)
     p, wheel = zone_samples(res, "wheel_force", zone, filt)
     p0 = res.static_load[wheel]
-    rate = (p0 - p) / p0
-    return float(max(0.0, np.max(rate, initial=0.0)))
+    return (p0 - p) / p0
+
+
+def wheel_unloading_rate(res, zone, filt: FilterSpec = FilterSpec()) -> float:
+    """max over wheels and time of (P0 - P(t)) / P0, positive part only (static-load form) [-]."""
+    return float(max(0.0, np.max(unloading_samples(res, zone, filt), initial=0.0)))
 
 
 def wheel_rail_force(res, zone, filt: FilterSpec = FilterSpec()) -> float:

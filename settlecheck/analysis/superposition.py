@@ -44,6 +44,15 @@ class UnitResponse(dict):
             self.cache[key] = (base, (a, b, cols))
         return self.cache[key][1]
 
+    def unloading_pair(self, base: SimulationResult, zone, spec) -> tuple[np.ndarray, np.ndarray]:
+        """((P0 - P_r0) / P0, -P_g / P0) of the wheel-force samples inside the zone, computed once per base run."""
+        key = ("unloading", id(base), tuple(zone), spec)
+        if key not in self.cache:
+            a, b, wheel = self.zone_pair(base, "wheel_force", zone, spec, "bogie")
+            p0 = base.static_load[wheel]
+            self.cache[key] = (base, ((p0 - a) / p0, -b / p0))
+        return self.cache[key][1]
+
     def zone_masks(self, base: SimulationResult, zone) -> tuple[np.ndarray, np.ndarray]:
         """Zone masks of the base run (they do not depend on d)."""
         key = ("zone", id(base), tuple(zone))
@@ -112,6 +121,15 @@ class Combined:
             a, b, cols = self._g.zone_pair(self._base, channel, zone, spec, location)
             return a + self._d * b, cols
         return ix.select_zone(self, self.filtered(channel, spec), channel, zone, location)
+
+    def unloading_samples(self, zone, spec) -> np.ndarray:
+        """(P0 - P) / P0 of the wheel-force samples inside the zone, as r0's ratio + d g's [-]."""
+        if isinstance(self._g, UnitResponse):
+            ra, rb = self._g.unloading_pair(self._base, zone, spec)
+            return ra + self._d * rb
+        p, wheel = self.zone_samples("wheel_force", zone, spec, "bogie")
+        p0 = self.static_load[wheel]
+        return (p0 - p) / p0
 
     def zone_masks(self, zone) -> tuple[np.ndarray, np.ndarray]:
         """Wheel and car zone masks (those of the base run: positions do not depend on d)."""

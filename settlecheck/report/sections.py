@@ -299,8 +299,9 @@ def model_description(rp) -> list[dict]:
         },
         {
             "component": "time integration",
-            "model": "rail: trapezoidal Newmark (β = 1/4, γ = 1/2); vehicles and girders: Zhai's explicit "
-            "two-step method (ψ = φ = 1/2)",
+            "model": f"rail: Newmark (γ = {a.rail_newmark_gamma:g}, β = {a.rail_newmark_beta:.6g}"
+            + ("; trapezoidal rule" if a.rail_newmark_gamma == 0.5 else "; slightly dissipative")
+            + "); vehicles and girders: Zhai's explicit two-step method (ψ = φ = 1/2)",
             "data": f"Δt = {a.dt * 1e3:g} ms; output {a.output_rate:g} Hz (block averages)",
         },
     ]
