@@ -68,7 +68,10 @@ def hertz_coefficients(ratio: float) -> tuple[float, float, float, float]:
         k, e = ellipk(e2), ellipe(e2)
         return (e / (1 - e2) - k) / (k - e) - ratio
 
-    e2 = brentq(f, 1e-14, 1 - 1e-15, xtol=1e-15, rtol=1e-14, maxiter=200)
+    lo = 1e-8  # below, the ratio of differences of K and E loses its digits (1 + 3 e^2 / 4 + ...)
+    if f(lo) >= 0.0:
+        return 1.0, 1.0, 1.0, 0.0
+    e2 = brentq(f, lo, 1 - 1e-15, xtol=1e-15, rtol=1e-14, maxiter=200)
     k, e = ellipk(e2), ellipe(e2)
     m = (2 * (1 + ratio) * (k - e) / (math.pi * e2)) ** (1 / 3)
     n = m * math.sqrt(1 - e2)

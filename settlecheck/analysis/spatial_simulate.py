@@ -1,0 +1,232 @@
+"""Simulation driver of the spatial model: assembles a run, calls :func:`settlecheck._kernels.spatial.spatial_kernel`,
+unpacks the outputs into a :class:`SpatialResult` (docs/spatial.md, 'Coupled spatial model').
+
+The rails, the moving window, the Newmark factors and the girders are those of the vertical model
+(:mod:`settlecheck.analysis.simulate`), once per bending direction; the result carries the vertical channels of
+:class:`settlecheck.analysis.simulate.SimulationResult` per wheel (left and right wheels as separate wheels), so every
+vertical index and rule applies unchanged, plus the lateral channels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+
+import numpy as np
+
+from settlecheck._kernels import STATUS_OK
+from settlecheck._kernels.spatial import spatial_kernel
+from settlecheck.analysis.simulate import Numerics, SimulationResult, _factor, _raise_diverged, check_stability
+from settlecheck.model.coupled import Structure, TrackModel, window_layout
+from settlecheck.model.spatial_coupled import ContactArrays, SpatialTrain, static_state, suspension_pattern
+
+__all__ = ["LateralTrack", "SpatialResult", "run_spatial"]
+
+
+@dataclass(frozen=True)
+class LateralTrack:
+    """Lateral bending data of one rail on its fasteners.
+
+    Attributes
+    ----------
+    ei : float
+        E I_z [N m^2].
+    k_p, c_p : float
+        Lateral pad stiffness [N/m] and damping [N s/m] per rail seat.
+    """
+
+    ei: float
+    k_p: float
+    c_p: float
+
+
+@dataclass(frozen=True)
+class SpatialResult(SimulationResult):
+    """Time histories of one spatial run (decimated, block-averaged), SI units.
+
+    The vertical channels are those of :class:`SimulationResult` with **every wheel** (left and right of each
+    wheelset, left first) as a wheel of its own: ``wheel_force`` is the vertical wheel-rail force Q per wheel
+    in track axes [N]. Additional channels:
+
+    Attributes
+    ----------
+    wheel_lateral_force : ndarray (n_out, n_wheels)
+        Lateral force Y of each wheel on its rail in track axes, positive to the left [N].
+    carbody_lat_acc : ndarray (n_out, n_cars, 3)
+        Car-body lateral acceleration at the CG height at the centre and over the front and rear bogie centre
+        [m/s^2] (positive to the left).
+    wheelset_shift : ndarray (n_out, n_wheelsets)
+        Wheelset lateral position relative to the track centre line [m].
+    flange_clearance : float
+        Lateral shift at which flange contact starts [m].
+    """
+
+    wheel_lateral_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    carbody_lat_acc: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    wheelset_shift: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    flange_clearance: float = float("inf")
+
+
+def run_spatial(
+    train: SpatialTrain,
+    contact: ContactArrays,
+    track: TrackModel,
+    lateral: LateralTrack,
+    structure: Structure,
+    profile_x0: float,
+    profile_dx: float,
+    excitation: np.ndarray,
+    speed: float,
+    x_lead0: float,
+    duration: float,
+    numerics: Numerics = Numerics(),
+    label: str = "",
+) -> SpatialResult:
+    """Run the coupled spatial model.
+
+    Parameters
+    ----------
+    train : SpatialTrain
+    contact : ContactArrays
+    track : TrackModel
+        Vertical rail and fastener data of one rail (both rails are equal).
+    lateral : LateralTrack
+        Lateral bending data of one rail.
+    structure : Structure
+        Fastener grid and girder modes (per rail, as the vertical model).
+    profile_x0, profile_dx : float
+        First point and spacing of the excitation grid [m].
+    excitation : ndarray (n_x, 4)
+        Vertical left, vertical right (positive down), lateral left, lateral right (positive left) rail
+        excitation [m] (docs/spatial.md, 'Excitation').
+    speed, x_lead0, duration : float
+        [m/s], leading-wheelset position at t = 0 [m], simulated time [s].
+    numerics : Numerics
+    label : str
+        Case name for error messages.
+
+    Raises
+    ------
+    NumericalError
+        On divergence or an unstable configuration.
+    """
+    # the vertical model's stability limits, with the spatial wheelsets and the profile Hertz constants
+    n_w = train.static_load.size
+    g_min = float(np.min(contact.table[:, [4, 9]]))
+    probe = SimpleNamespace(
+        static_load=train.static_load,
+        hertz_g=np.full(n_w, g_min),
+        mass=train.mass,
+        wheel_dof=train.ws_dof + 1,
+    )
+    check_stability(numerics, track, probe)
+    lf = track.spacing
+    try:
+        lay = window_layout(train, lf, structure, numerics, speed, x_lead0, duration)
+    except ValueError as exc:
+        from settlecheck.errors import NumericalError
+
+        raise NumericalError(f"{label}: {exc}") from None
+    epb, dt, gam, bet = numerics.elements_per_bay, numerics.dt, numerics.rail_gamma, numerics.rail_beta
+    win_z, lz, dz, cz, hz = _factor(
+        track.ei, track.mass_per_length, track.k_p, track.c_p, lf, epb, lay.n_bays, dt, gam, bet
+    )
+    win_y, ly, dy, cy, hy = _factor(
+        lateral.ei, track.mass_per_length, lateral.k_p, lateral.c_p, lf, epb, lay.n_bays, dt, gam, bet
+    )
+    rail_z = (lz, dz, win_z.mass, cz, hz, epb, win_z.element_length, lf, track.k_p, track.c_p, gam, bet)
+    rail_y = (ly, dy, win_y.mass, cy, hy, epb, win_y.element_length, lf, lateral.k_p, lateral.c_p, gam, bet)
+    m = structure.modes
+    girders = (
+        structure.fast_girder,
+        structure.fast_phi,
+        m.modal_mass,
+        m.modal_stiffness,
+        m.modal_damping,
+        m.midspan_shape,
+    )
+    n_fast = structure.fast_girder.shape[0]
+    ground = (-np.ones(n_fast, dtype=np.int64), np.zeros((n_fast, 1)), girders[2], girders[3], girders[4], girders[5])
+    grid_x = profile_x0 + profile_dx * np.arange(excitation.shape[0])
+    uz, uy, xv = static_state(train, contact, win_z, win_y, lay.x0, x_lead0, excitation, grid_x)
+    nz_row, nz_col = suspension_pattern(train)
+    vehicle = (
+        train.mass,
+        train.stiffness,
+        train.damping,
+        train.gravity,
+        nz_row,
+        nz_col,
+        train.maxwell_b,
+        train.maxwell_rate,
+        train.ws_dof,
+        train.ws_offset,
+        train.static_load,
+        train.maxwell_joint,
+    )
+    n_q = m.modal_mass.size * 2
+    state = (
+        xv,
+        np.zeros(xv.size),
+        np.zeros(train.maxwell_rate.size),
+        uz,
+        np.zeros(uz.size),
+        np.zeros(uz.size),
+        uy,
+        np.zeros(uy.size),
+        np.zeros(uy.size),
+        np.zeros(n_q),
+        np.zeros(n_q),
+    )
+    n_out, n_cars, n_ws, n_g = lay.n_out, train.n_cars, train.ws_dof.size, m.modal_mass.shape[0]
+    outputs = (
+        np.zeros((n_out, n_cars, 2)),
+        np.zeros((n_out, n_cars, 3)),
+        np.zeros((n_out, n_cars, 2)),
+        np.zeros((n_out, n_ws * 4)),
+        np.zeros((n_out, n_g, 2)),
+        np.zeros(n_out),
+        np.zeros((n_out, n_ws)),
+    )
+    motion = (
+        float(dt),
+        lay.n_steps,
+        float(speed),
+        float(x_lead0),
+        lay.x0,
+        lay.fast0,
+        float(lay.lead_offset),
+        float(numerics.divergence_factor),
+        lay.dec,
+    )
+    exc = (np.ascontiguousarray(excitation, dtype=float).ravel(), float(profile_x0), float(profile_dx))
+    fail = np.zeros(3, dtype=np.int64)
+    status = spatial_kernel(
+        vehicle, contact.kernel_tuple(), rail_z, rail_y, girders, ground, exc, motion, state, outputs, fail
+    )
+    if status != STATUS_OK:
+        _raise_diverged(status, fail, numerics, label)
+    t = (np.arange(n_out) * lay.dec + 0.5 * (lay.dec + 1)) * dt
+    arm = train.bogie_arm[None, :]
+    zc, th = outputs[0][:, :, 0], outputs[0][:, :, 1]
+    yc, yaw = outputs[1][:, :, 0], outputs[1][:, :, 2]
+    forces = outputs[3].reshape(n_out, n_ws * 2, 2)
+    return SpatialResult(
+        t,
+        x_lead0 + speed * t,
+        np.stack([zc, zc + arm * th, zc - arm * th], axis=2),
+        np.ascontiguousarray(outputs[2]),
+        np.ascontiguousarray(forces[:, :, 0]),
+        np.ascontiguousarray(outputs[4][:, :, 0]),
+        np.ascontiguousarray(outputs[4][:, :, 1]),
+        np.ascontiguousarray(outputs[5]),
+        train.static_load.copy(),
+        train.wheel_offset.copy(),
+        train.car_centre_offset.copy(),
+        speed,
+        label,
+        wheel_lateral_force=np.ascontiguousarray(forces[:, :, 1]),
+        carbody_lat_acc=np.stack([yc, yc + arm * yaw, yc - arm * yaw], axis=2),
+        wheelset_shift=np.ascontiguousarray(outputs[6]),
+        flange_clearance=contact.flange_clearance,
+    )
