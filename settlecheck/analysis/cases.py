@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import Numerics, SimulationResult, Structure, TrackModel, run_lanes
+from settlecheck.analysis.spatial_simulate import LateralTrack, SpatialResult, run_spatial
 from settlecheck.model.coupled import structure_on_grid, track_model
 from settlecheck.units import to_kmh, to_mm
 
@@ -97,6 +98,8 @@ def run_cases(ctx: StudyContext, cases: Sequence[Case]) -> list[SimulationResult
     lc = ctx.lines[first.line]
     veh = ctx.vehicles[first.train]
     a = ctx.rp.project.analysis
+    if a.model == "spatial":
+        return [run_spatial_case(ctx, c) for c in cases]
     x0 = -a.run_in
     x_end = evaluation_zone(lc)[1] + veh.length
     duration = (x_end - x0) / first.speed
@@ -112,4 +115,35 @@ def run_cases(ctx: StudyContext, cases: Sequence[Case]) -> list[SimulationResult
         duration,
         numerics_of(ctx),
         [c.label for c in cases],
+    )
+
+
+def lateral_track_of(ctx: StudyContext) -> LateralTrack:
+    """Lateral bending data of one rail from the project's [analysis] (spatial model)."""
+    a = ctx.rp.project.analysis
+    return LateralTrack(a.rail_lateral_bending_stiffness, a.fastener_lateral_stiffness, a.fastener_lateral_damping)
+
+
+def run_spatial_case(ctx: StudyContext, case: Case) -> SpatialResult:
+    """Simulate one case on the spatial model (``[analysis] model = "spatial"``): same path, start and end as
+    :func:`run_case`, the excitation of both rails from :meth:`LineContext.rail_excitation`."""
+    lc = ctx.lines[case.line]
+    train, contact = ctx.spatial[case.train]
+    a = ctx.rp.project.analysis
+    x0 = -a.run_in
+    duration = (evaluation_zone(lc)[1] + train.length - x0) / case.speed
+    return run_spatial(
+        train,
+        contact,
+        track_of(ctx),
+        lateral_track_of(ctx),
+        structure_of(lc),
+        lc.profile_x[0],
+        PROFILE_DX,
+        lc.rail_excitation(case.settlement, case.realization),
+        case.speed,
+        x0,
+        duration,
+        numerics_of(ctx),
+        case.label,
     )

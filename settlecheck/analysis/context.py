@@ -13,9 +13,11 @@ from functools import cached_property
 
 import numpy as np
 
+from settlecheck.config import library
 from settlecheck.config.project import ResolvedLine, ResolvedProject
 from settlecheck.config.sections import require_single_layer, series_stiffness_at
-from settlecheck.excitation import defects, geometry, irregularity, mapping
+from settlecheck.errors import InputError
+from settlecheck.excitation import defects, geometry, irregularity, mapping, rails
 from settlecheck.model import girder, vehicle
 
 PROFILE_DX = 0.025
@@ -155,6 +157,78 @@ class LineContext:
                 z = z + sample.z
         return z
 
+    def lateral_component(self, component: str, realization: int) -> np.ndarray | None:
+        """Random sample of one lateral irregularity component (alignment, cross level, gauge) of ``realization``
+        on the profile grid [m], with the vertical profile's band, ramp and amplitudes and its own seed
+        (:func:`settlecheck.excitation.rails.component_seed`); None when the component is off."""
+        key = ("irr", component, realization)
+        if key not in self._cache:
+            sp = spatial_spectra(self.rp).get(component)
+            irr = self.rp.project.track.irregularity
+            z = None
+            if sp is not None:
+                x = self.profile_x
+                sample = irregularity.generate_sample(
+                    sp,
+                    irr.band,
+                    x[0],
+                    x[-1] - x[0],
+                    PROFILE_DX,
+                    rails.component_seed(irr.seed, component),
+                    realization,
+                    method=irr.method,
+                    ramp=0.0,
+                    amplitudes=irr.amplitudes,
+                )
+                z = sample.z[: len(x)] * _ramp(x, -self.rp.project.analysis.run_in, irr.ramp)
+            self._cache[key] = z
+        return self._cache[key]
+
+    def rail_excitation(self, settlement: float, realization: int | None) -> np.ndarray:
+        """Excitation of the spatial model (n_x, 4): z_left, z_right, y_left, y_right [m]
+        (:func:`settlecheck.excitation.rails.rail_excitation`). The vertical profile is :meth:`profile` (the
+        settlement deformation and the defects on both rails); the lateral components are added for a random
+        realization when ``[analysis] lateral_excitation`` is on."""
+        v = self.profile(settlement, realization)
+        comp = {c: np.zeros_like(v) for c in rails.COMPONENTS[1:]}
+        if realization is not None and self.rp.project.analysis.lateral_excitation:
+            for c in comp:
+                z = self.lateral_component(c, realization)
+                if z is not None:
+                    comp[c] = z
+        return rails.rail_excitation(v, comp["alignment"], comp["cross_level"], comp["gauge"])
+
+
+def spatial_spectra(rp: ResolvedProject) -> dict:
+    """Spectra of the lateral components of the spatial model {component: SpectrumData or None}.
+
+    ``[track.irregularity] <component>_spectrum``: an id, ``"none"`` (off), or ``""`` -- the vertical spectrum's
+    id with ``_vertical`` replaced by ``_<component>`` (``tbt3352_vertical`` -> ``tbt3352_alignment``, ...).
+    """
+    irr = rp.project.track.irregularity
+    out = {}
+    ids = library.list_ids("spectra")
+    for comp in rails.COMPONENTS[1:]:
+        key = f"track.irregularity.{comp}_spectrum"
+        name = getattr(irr, f"{comp}_spectrum").strip().lower()
+        if name == "none" or (name == "" and rp.spectrum is None):
+            out[comp] = None
+            continue
+        if name == "":
+            name = rp.spectrum.id.replace("_vertical", f"_{comp}")
+            if name not in ids:
+                raise InputError(
+                    rp.file,
+                    key,
+                    f"no {comp} spectrum {name!r} derived from {rp.spectrum.id!r}; set one of "
+                    f"{', '.join(i for i in ids if comp in i)} or 'none'",
+                )
+        sp = library.load("spectra", name, file=rp.file, key=key)
+        if sp.component != comp:
+            raise InputError(rp.file, key, f"spectrum {sp.id!r} is a {sp.component} spectrum, not {comp}")
+        out[comp] = sp
+    return out
+
 
 def _ramp(x, x_start, length):
     if length <= 0:
@@ -170,6 +244,8 @@ class StudyContext:
     rp: ResolvedProject
     lines: dict[str, LineContext]
     vehicles: dict[str, vehicle.VehicleModel]
+    spatial: dict = field(default_factory=dict)
+    """``[analysis] model = "spatial"``: train label -> (SpatialTrain, ContactArrays)."""
 
 
 def build_context(rp: ResolvedProject) -> StudyContext:
@@ -179,4 +255,66 @@ def build_context(rp: ResolvedProject) -> StudyContext:
     vehicles = {t.spec.name: vehicle.train_model(t.vehicle.car_sequence(t.spec.cars), profile) for t in rp.trains}
     longest = max(v.length for v in vehicles.values())
     lines = {ln.spec.name: LineContext(rp, ln, longest) for ln in rp.lines}
-    return StudyContext(rp, lines, vehicles)
+    spatial = spatial_trains(rp) if rp.project.analysis.model == "spatial" else {}
+    if spatial:
+        spatial_spectra(rp)  # bad lateral spectrum keys fail here, before any run
+    return StudyContext(rp, lines, vehicles, spatial)
+
+
+def spatial_vehicle_of(rp: ResolvedProject, index: int):
+    """The spatial data set (:class:`settlecheck.config.spatial_data.SpatialVehicleData`) of fleet entry ``index``:
+    the one whose ``vertical_vehicle`` is the entry's vehicle id."""
+    t = rp.trains[index]
+    found = []
+    for sid in library.list_ids("spatial_vehicles"):
+        sp = library.load("spatial_vehicles", sid)
+        if sp.vertical_vehicle == t.vehicle.id:
+            return sp
+        found.append(f"{sid} ({sp.vertical_vehicle})")
+    raise InputError(
+        rp.file,
+        f"fleet[{index}].train",
+        f"no spatial vehicle data for vehicle {t.vehicle.id!r} ([analysis] model = 'spatial'); spatial data sets "
+        f"(vertical vehicle): {', '.join(found)}",
+    )
+
+
+def spatial_trains(rp: ResolvedProject) -> dict:
+    """Spatial train model and contact arrays of every fleet entry {label: (SpatialTrain, ContactArrays)}
+    (docs/spatial.md, 'Coupled spatial model'): the entry's own car data (variants and factors included) with the
+    lateral data of its spatial data set; one contact table per profile pair, radius and rolling-circle spacing."""
+    from settlecheck.contact.geometry import contact_table
+    from settlecheck.contact.profiles import profile as profile_of
+    from settlecheck.model.spatial_coupled import contact_arrays, spatial_train_model
+    from settlecheck.model.spatial_vehicle import spatial_car
+    from settlecheck.model.vehicle import hertz_constant
+
+    a = rp.project.analysis
+    tables: dict = {}
+    out = {}
+    for i, t in enumerate(rp.trains):
+        sp = spatial_vehicle_of(rp, i)
+        cars = t.vehicle.car_sequence(t.spec.cars)
+        built: dict = {}
+        scars = tuple(built.setdefault(id(c), spatial_car(c, sp.car)) for c in cars)
+        r0 = float(cars[0].wheel_radius)
+        g = hertz_constant(r0, rp.project.track.wheel_profile) if a.spatial_hertz == "wheel_profile" else None
+        key = (sp.wheel_profile, sp.rail_profile, r0, sp.rolling_circle_spacing, a.friction, g)
+        if key not in tables:
+            ct = contact_table(
+                profile_of(sp.wheel_profile),
+                profile_of(sp.rail_profile),
+                nominal_radius=r0,
+                rolling_circle_spacing=sp.rolling_circle_spacing,
+                y_max=CONTACT_TABLE_RANGE,
+                dy=CONTACT_TABLE_STEP,
+            )
+            tables[key] = contact_arrays(ct, a.friction, g)
+        out[t.spec.name] = (spatial_train_model(scars, cars, sp.rolling_circle_spacing / 2), tables[key])
+    return out
+
+
+CONTACT_TABLE_RANGE = 0.012
+"""Lateral shift range +-y of the contact tables of the spatial model [m] (beyond the flange clearance)."""
+CONTACT_TABLE_STEP = 1e-4
+"""Step of the contact tables [m]."""

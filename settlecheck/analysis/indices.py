@@ -101,13 +101,14 @@ def _zone_mask(x: np.ndarray, zone: tuple[float, float]) -> np.ndarray:
     return (x >= zone[0]) & (x <= zone[1])
 
 
-def carbody_signals(res, location: str, filt: FilterSpec = FilterSpec()) -> np.ndarray:
+def carbody_signals(res, location: str, filt: FilterSpec = FilterSpec(), channel: str = "carbody_acc") -> np.ndarray:
     """Car-body floor acceleration (n_t, n_channels) [m/s^2] at ``location``, filtered by ``filt``.
 
     ``"bogie"``: over the front and rear bogie centres (2 channels per car, GB/T 5599 accelerometer
-    position); ``"centre"``: car-body centre; ``"worst"``: all three.
+    position); ``"centre"``: car-body centre; ``"worst"``: all three. ``channel``: ``"carbody_acc"``
+    (vertical) or ``"carbody_lat_acc"`` (lateral, spatial model).
     """
-    a = filtered(res, "carbody_acc", filt)
+    a = filtered(res, channel, filt)
     if location == "centre":
         return a[:, :, 0]
     if location == "bogie":
@@ -172,16 +173,23 @@ def sperling_segment(
 
 
 def sperling_index(
-    res, zone, location: str = "bogie", segment_s: float = 5.0, overlap: float = 0.5, window: str = "hann"
+    res,
+    zone,
+    location: str = "bogie",
+    segment_s: float = 5.0,
+    overlap: float = 0.5,
+    window: str = "hann",
+    direction: str = "vertical",
 ) -> float:
-    """Worst-segment vertical Sperling index over the evaluation zone [-].
+    """Worst-segment Sperling index over the evaluation zone [-] (``direction`` "vertical", or "lateral" on the
+    spatial model's lateral car-body acceleration with the lateral frequency factor).
 
     Segments of ``segment_s`` seconds with fractional ``overlap`` are cut from the part of each channel
     inside the zone; a channel whose zone passage is shorter than one segment gives one segment of that
     length (recorded in the rule notes: W then depends on the length).
     """
     fs = sample_rate(res.t)
-    sig = carbody_signals(res, location)
+    sig = carbody_signals(res, location, channel="carbody_acc" if direction == "vertical" else "carbody_lat_acc")
     mask = _car_mask(res, zone, location)
     n_seg = int(round(segment_s * fs))
     step = max(1, int(round(n_seg * (1 - overlap))))
@@ -193,7 +201,7 @@ def sperling_index(
         x = sig[idx[0] : idx[-1] + 1, c]
         starts = range(0, max(1, len(x) - n_seg + 1), step) if len(x) >= n_seg else [0]
         for s in starts:
-            worst = max(worst, sperling_segment(x[s : s + n_seg], fs, window))
+            worst = max(worst, sperling_segment(x[s : s + n_seg], fs, window, direction=direction))
     return worst
 
 
@@ -212,8 +220,48 @@ def rail_displacement(res) -> float:
     return float(np.max(np.abs(res.rail_disp)))
 
 
+DERAILMENT_MIN_LOAD = 0.1
+"""Q/P is evaluated where the wheel carries at least this share of its static load [-]: towards loss of
+contact the ratio is undefined, and the loss of contact is reported on its own (:func:`contact_loss_duration`)."""
+
+
+def carbody_lateral_acceleration(res, zone, location: str = "bogie", filt: FilterSpec = FilterSpec()) -> float:
+    """Peak |a_y| of the car body over the evaluation zone (spatial model; at the car-body CG height over the
+    bogie centres or at the centre, docs/spatial.md, 'Indices') [m/s^2]."""
+    sig = carbody_signals(res, location, filt, channel="carbody_lat_acc")
+    mask = _car_mask(res, zone, location)
+    return float(np.max(np.abs(sig), where=mask, initial=0.0))
+
+
+def derailment_coefficient(res, zone, filt: FilterSpec = FilterSpec()) -> float:
+    """max over wheels and time of |Y / Q| in the evaluation zone (spatial model) [-]; Y, Q the lateral and
+    vertical wheel-rail forces in track axes, both filtered by ``filt``; samples with Q below
+    :data:`DERAILMENT_MIN_LOAD` P0 are left out."""
+    y = filtered(res, "wheel_lateral_force", filt)
+    q = filtered(res, "wheel_force", filt)
+    ok = zone_masks(res, zone)[0] & (q >= DERAILMENT_MIN_LOAD * res.static_load[None, :])
+    ratio = np.abs(y) / np.where(ok, q, 1.0)
+    return float(np.max(ratio, where=ok, initial=0.0))
+
+
+def wheelset_lateral_force(res, zone, filt: FilterSpec = FilterSpec()) -> float:
+    """max over wheelsets and time of |Y_L + Y_R| in the evaluation zone (spatial model; the signed forces of
+    the two wheels summed first) [N]."""
+    y = filtered(res, "wheel_lateral_force", filt)
+    h = np.abs(y[:, 0::2] + y[:, 1::2])
+    mask = zone_masks(res, zone)[0][:, 0::2]
+    return float(np.max(h, where=mask, initial=0.0))
+
+
 def summary(res, zone) -> dict[str, float]:
-    """The indices every report shows (unfiltered), SI units."""
+    """The indices every report shows (unfiltered), SI units; a spatial result adds its lateral indices."""
+    lateral = {}
+    if _is_spatial(res):
+        lateral = {
+            "derailment_coefficient": derailment_coefficient(res, zone),
+            "wheelset_lateral_force_kN": wheelset_lateral_force(res, zone) / 1e3,
+            "carbody_lat_acc_bogie_m_s2": carbody_lateral_acceleration(res, zone, "bogie"),
+        }
     return {
         "carbody_acc_bogie_m_s2": carbody_acceleration(res, zone, "bogie"),
         "carbody_acc_centre_m_s2": carbody_acceleration(res, zone, "centre"),
@@ -222,4 +270,12 @@ def summary(res, zone) -> dict[str, float]:
         "deck_acc_m_s2": deck_acceleration(res),
         "girder_disp_mm": girder_displacement(res) * 1e3,
         "rail_disp_mm": rail_displacement(res) * 1e3,
-    }
+    } | lateral
+
+
+def _is_spatial(res) -> bool:
+    """Whether ``res`` (a result or a superposed result) carries the spatial model's lateral channels."""
+    g = getattr(res, "_g", None)
+    if g is not None:
+        return "wheel_lateral_force" in g
+    return hasattr(res, "wheel_lateral_force")

@@ -14,6 +14,8 @@ from settlecheck.analysis import indices as ix
 from settlecheck.analysis.simulate import SimulationResult
 
 CHANNELS = ("carbody_acc", "bogie_acc", "wheel_force", "girder_disp", "girder_acc", "rail_disp")
+LATERAL_CHANNELS = ("wheel_lateral_force", "carbody_lat_acc", "wheelset_shift")
+"""Channels of a spatial result (:class:`settlecheck.analysis.spatial_simulate.SpatialResult`), superposed alike."""
 
 
 class UnitResponse(dict):
@@ -43,7 +45,8 @@ class UnitResponse(dict):
 
 def unit_response(smooth_ref: SimulationResult, smooth_zero: SimulationResult, d_ref: float) -> UnitResponse:
     """g(t) per channel [channel unit per m of settlement]."""
-    return UnitResponse({c: (getattr(smooth_ref, c) - getattr(smooth_zero, c)) / d_ref for c in CHANNELS})
+    chans = CHANNELS + tuple(c for c in LATERAL_CHANNELS if hasattr(smooth_ref, c))
+    return UnitResponse({c: (getattr(smooth_ref, c) - getattr(smooth_zero, c)) / d_ref for c in chans})
 
 
 class _Mixed:
@@ -73,6 +76,9 @@ class Combined:
     girder_disp = _Mixed()
     girder_acc = _Mixed()
     rail_disp = _Mixed()
+    wheel_lateral_force = _Mixed()
+    carbody_lat_acc = _Mixed()
+    wheelset_shift = _Mixed()
 
     def __init__(self, base: SimulationResult, g: dict, d: float):
         self._base, self._g, self._d = base, g, d

@@ -119,6 +119,21 @@ class IrregularitySpec:
         doc="bin amplitudes: sqrt(2 S df) with random phases, or Rayleigh-distributed (Gaussian sample)",
     )
     ramp: float = spec("ramp_m", ge=0, default=50.0, doc="distance-based ramp-in length at the path start")
+    alignment_spectrum: str = spec(
+        "alignment_spectrum",
+        default="",
+        doc="spatial model: alignment spectrum id ('' = the vertical id with _alignment, 'none' = off)",
+    )
+    cross_level_spectrum: str = spec(
+        "cross_level_spectrum",
+        default="",
+        doc="spatial model: cross-level spectrum id ('' = the vertical id with _cross_level, 'none' = off)",
+    )
+    gauge_spectrum: str = spec(
+        "gauge_spectrum",
+        default="",
+        doc="spatial model: gauge spectrum id ('' = the vertical id with _gauge, 'none' = off)",
+    )
     profile_csv: str | None = spec(
         "profile_csv", default=None, doc="measured profile CSV (x_m, z_mm) instead of a spectrum"
     )
@@ -299,6 +314,46 @@ class AnalysisSpec:
     )
     divergence_factor: float = spec(
         "divergence_factor", gt=1, default=10.0, doc="contact force > factor x P0 is treated as divergence"
+    )
+    model: str = spec(
+        "model",
+        default="vertical",
+        choices=("vertical", "spatial"),
+        doc="vertical: per-rail vertical model; spatial: 35-DOF cars on two rails with lateral dynamics",
+    )
+    friction: float = spec(
+        "friction_coefficient", gt=0, le=1, default=0.3, doc="wheel-rail friction coefficient (spatial model)"
+    )
+    spatial_hertz: str = spec(
+        "spatial_hertz",
+        default="profiles",
+        choices=("profiles", "wheel_profile"),
+        doc="Hertz constant of the spatial model: from the wheel/rail profiles, or the vertical model's "
+        "[track] wheel_profile constant",
+    )
+    lateral_excitation: bool = spec(
+        "lateral_excitation", default=True, doc="spatial model: alignment, cross level and gauge irregularities on"
+    )
+    rail_lateral_bending_stiffness: float = spec(
+        "rail_lateral_bending_stiffness_MNm2",
+        unit=1e6,
+        gt=0,
+        default=2.059e11 * 5.24e-6,
+        doc="rail E I_z (spatial model; CHN60: I_z = 5.24e-6 m^4, Zhai 2020)",
+    )
+    fastener_lateral_stiffness: float = spec(
+        "fastener_lateral_stiffness_MN_per_m",
+        unit=1e6,
+        gt=0,
+        default=30e6,
+        doc="lateral pad stiffness per rail seat (spatial model; Zhai 2020 standard track)",
+    )
+    fastener_lateral_damping: float = spec(
+        "fastener_lateral_damping_kNs_per_m",
+        unit=1e3,
+        ge=0,
+        default=50e3,
+        doc="lateral pad damping per rail seat (spatial model; Zhai 2020 standard track)",
     )
 
 

@@ -17,17 +17,21 @@ import numpy as np
 import scipy.linalg
 
 from settlecheck.config.library import CarData
+from settlecheck.config.project import AnalysisSpec
 from settlecheck.contact.creep import FRICTION, kalker_coefficients, shear_modulus
 from settlecheck.contact.geometry import ContactTable
 from settlecheck.contact.hertz import POISSON, YOUNGS_MODULUS, hertz_patch, wheel_curvature_sums
 from settlecheck.model import rail as railmod
 from settlecheck.model.spatial_vehicle import DOF_PER_BODY, N_DOF, WS1, SpatialCar, Z, static_wheel_loads
 
-RAIL_LATERAL_BENDING_STIFFNESS = 2.059e11 * 5.24e-6
+_DEFAULTS = AnalysisSpec()
+"""The project schema's ``[analysis]`` defaults: the one copy of the lateral track defaults."""
+
+RAIL_LATERAL_BENDING_STIFFNESS = _DEFAULTS.rail_lateral_bending_stiffness
 """E I_z of the CHN60 rail in lateral bending [N m^2]: E = 2.059e11 Pa, I_z = 5.24e-6 m^4 (Zhai, *Vehicle-Track
 Coupled Dynamics*, Springer 2020, DOI 10.1007/978-981-32-9283-3, CHN60 section data; the same I_z in Xu, Zhai
 et al., train-bridge model table, *Discrete Dynamics in Nature and Society* 2015, article 436567)."""
-FASTENER_LATERAL_STIFFNESS = 30e6
+FASTENER_LATERAL_STIFFNESS = _DEFAULTS.fastener_lateral_stiffness
 """Lateral pad stiffness per rail seat [N/m] (Zhai 2020, fastener data of the standard track; 3.0e7 N/m also in
 *Discrete Dynamics in Nature and Society* 2015, article 436567). Not verified for WJ-7/WJ-8 double-block
 fasteners."""
@@ -35,7 +39,7 @@ HERTZ_RATIO_LIMIT = 50.0
 """Largest ratio of the Hertz curvature sums B/A (or A/B) used [-]: beyond it (a nearly conformal flange root, or
 a sharp edge) the curvature sum is limited, i.e. the patch is taken at this ratio (Kalker's creep table ends
 at a/b = 0.1 and 10, reached near a ratio of 30)."""
-FASTENER_LATERAL_DAMPING = 50e3
+FASTENER_LATERAL_DAMPING = _DEFAULTS.fastener_lateral_damping
 """Lateral pad damping per rail seat [N s/m] (Zhai 2020, fastener data of the standard track; one source)."""
 
 

@@ -61,7 +61,12 @@ class Criterion:
 MEASURING_POINTS = ("bogie", "centre")
 """Car-body measuring points reported side by side: over the bogie centres and at the car-body centre."""
 
-LOCATION_INDICES = ("carbody_vertical_acceleration", "sperling_vertical")
+LOCATION_INDICES = (
+    "carbody_vertical_acceleration",
+    "sperling_vertical",
+    "carbody_lateral_acceleration",
+    "sperling_lateral",
+)
 """Indices measured on the car-body floor, whose value depends on the measuring point."""
 
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from settlecheck.rules.model import UNIT_TO_SI, Rule
-from settlecheck.rules.registry import NEEDS_SPATIAL, NEEDS_STATIC_ZK, STATIC_SETTLEMENT, RuleRegistry
+from settlecheck.rules.registry import NEEDS_SPATIAL, NEEDS_STATIC_ZK, SPATIAL_INDICES, STATIC_SETTLEMENT, RuleRegistry
 
 STATUS_PASS = "pass"
 STATUS_FAIL = "fail"
@@ -39,6 +39,8 @@ class ActiveRule:
     ruleset: str
     limit_si: float
     override: float | None
+    spatial: bool = False
+    """The project runs the spatial model: the rules of :data:`SPATIAL_INDICES` are evaluated."""
 
     @property
     def id(self) -> str:
@@ -50,6 +52,8 @@ class ActiveRule:
         """ "dynamic", "static" or "not-evaluated"."""
         if self.rule.index in STATIC_SETTLEMENT:
             return "static"
+        if self.spatial and self.rule.index in SPATIAL_INDICES:
+            return "dynamic"
         if self.rule.index in NEEDS_SPATIAL or self.rule.index in NEEDS_STATIC_ZK:
             return "not-evaluated"
         return "dynamic"
@@ -59,6 +63,8 @@ class ActiveRule:
         """Why the rule cannot be evaluated by the vertical model."""
         if self.rule.index in NEEDS_STATIC_ZK:
             return "not evaluated - needs a static ZK-load analysis of the girder"
+        if self.spatial:
+            return "not evaluated - needs girder torsion or a settlement that differs across the track"
         return "not evaluated - needs the spatial model"
 
     def to_unit(self, value_si: float) -> float:
@@ -99,7 +105,7 @@ def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
         for r in rs.rule:
             ov = (spec.overrides or {}).get(r.id)
             lim = r.limit_si if ov is None else ov * UNIT_TO_SI[r.unit]
-            out.append(ActiveRule(r, rs.ruleset.id, lim, ov))
+            out.append(ActiveRule(r, rs.ruleset.id, lim, ov, rp.project.analysis.model == "spatial"))
     ids = {a.id for a in out}
     for rid, val in (spec.overrides or {}).items():
         if rid not in ids:

@@ -65,13 +65,38 @@ def _deck(res, zone, rule, ctx):
     return ix.deck_acceleration(res, _filter(rule, ctx))
 
 
+def _carbody_lateral(res, zone, rule, ctx):
+    return ix.carbody_lateral_acceleration(res, zone, rule.location, _filter(rule, ctx))
+
+
+def _derailment(res, zone, rule, ctx):
+    return ix.derailment_coefficient(res, zone, _filter(rule, ctx))
+
+
+def _wheelset_lateral(res, zone, rule, ctx):
+    return ix.wheelset_lateral_force(res, zone, _filter(rule, ctx))
+
+
+def _sperling_lateral(res, zone, rule, ctx):
+    return ix.sperling_index(res, zone, rule.location, rule.segment_s, rule.overlap, rule.window, "lateral")
+
+
+SPATIAL_INDICES = {
+    "carbody_lateral_acceleration": _carbody_lateral,
+    "derailment_coefficient": _derailment,
+    "wheelset_lateral_force": _wheelset_lateral,
+    "sperling_lateral": _sperling_lateral,
+}
+"""Indices of :data:`NEEDS_SPATIAL` that the spatial model (``[analysis] model = "spatial"``) evaluates;
+``track_twist`` stays not evaluated (the settlement is equal on both rails and the girders have no torsion)."""
+
 BUILTIN_INDICES = {
     "carbody_vertical_acceleration": _carbody,
     "wheel_unloading_rate": _unloading,
     "wheel_rail_force": _force,
     "sperling_vertical": _sperling,
     "deck_vertical_acceleration": _deck,
-}
+} | SPATIAL_INDICES
 
 
 @dataclass
