@@ -19,6 +19,9 @@ The names below are imported on first use, so ``import settlecheck`` stays light
 __version__ = "0.2.0"
 MODEL_VERSION = "vertical-2"
 """Bumped whenever a change alters numbers; part of every cache key."""
+SPATIAL_MODEL_VERSION = "spatial-1"
+"""Version of the spatial model (``[analysis] model = "spatial"``), recorded as ``MODEL_VERSION+SPATIAL_MODEL_VERSION``
+in the results and in the result cache key of spatial studies."""
 
 _API = {
     "load_project": "settlecheck.api",
@@ -40,7 +43,7 @@ _API = {
     "InputError": "settlecheck.errors",
 }
 
-__all__ = ["MODEL_VERSION", "__version__", *_API]
+__all__ = ["MODEL_VERSION", "SPATIAL_MODEL_VERSION", "__version__", *_API]
 
 
 def __getattr__(name: str):

@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from settlecheck import MODEL_VERSION, __version__
+from settlecheck import MODEL_VERSION, SPATIAL_MODEL_VERSION, __version__
 from settlecheck.analysis import sweep
 from settlecheck.analysis.admissible import admissible_speed
 from settlecheck.analysis.cache import ResultCache, task_key
@@ -417,7 +417,8 @@ def assemble(
         method=method,
         generated=timestamp(),
         settlecheck_version=__version__,
-        model_version=MODEL_VERSION,
+        model_version=MODEL_VERSION
+        + (f"+{SPATIAL_MODEL_VERSION}" if rp.project.analysis.model == "spatial" else ""),
         rules=tuple(active),
         groups=tuple(groups),
         critical=tuple(critical),

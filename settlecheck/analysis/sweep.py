@@ -99,7 +99,19 @@ def group_inputs(rp, group: Group, criteria, method: str) -> dict:
         "analysis": to_dict(p.analysis),
         "design": p.project.design_settlement,
         "criteria": [[c.id, to_dict(c.active.rule), c.limit_si] for c in criteria],
-    }
+    } | _spatial_inputs(rp, train)
+
+
+def _spatial_inputs(rp, train) -> dict:
+    """The spatial model's own inputs of a train (its spatial data set and model version); none for the vertical
+    model, so vertical cache keys are unchanged."""
+    if rp.project.analysis.model != "spatial":
+        return {}
+    from settlecheck import SPATIAL_MODEL_VERSION
+    from settlecheck.analysis.context import spatial_vehicle_of
+
+    sp = spatial_vehicle_of(rp, list(rp.trains).index(train))
+    return {"spatial_model": SPATIAL_MODEL_VERSION, "spatial_vehicle": to_dict(sp)}
 
 
 def vehicle_physics(vehicle, n_cars: int) -> list[dict]:

@@ -119,7 +119,7 @@ def _limitations(res: dict, data_sets: list[dict]) -> list[str]:
     out = []
     if vd["not_evaluated"]:
         out.append(
-            "Not evaluated (vertical model): "
+            f"Not evaluated ({'spatial' if 'spatial' in res.get('model_version', '') else 'vertical'} model): "
             + "; ".join(f"{r['title']} ({r['rule_id']})" for r in vd["not_evaluated"])
             + ". The verdict does not cover them."
         )
