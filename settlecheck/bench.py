@@ -5,7 +5,8 @@ fastener bay, at dt = 1e-4 s (trapezoidal rail, the former default) and at the d
 case as 8 lanes of one kernel call. Prints the median seconds per run after a warm-up, the DOFs and steps, the
 cold compile time, the per-case Python set-up time, the numba/llvmlite versions and the load average; the
 last lines are ``seconds_per_run_2epb_dt1e-4=``, ``seconds_per_run_2epb=``, ``seconds_per_run_1epb=`` (default
-step) and ``seconds_per_lane_run_2epb=`` (8 lanes, default step).
+step), ``seconds_per_lane_run_2epb=`` (8 lanes, default step) and ``seconds_per_run_spatial=`` (the same case on the
+spatial model, default step).
 """
 
 from __future__ import annotations
@@ -133,4 +134,75 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
     echo(f"seconds_per_run_2epb={out[(2, default.dt)]:.4f}")
     echo(f"seconds_per_run_1epb={out[(1, default.dt)]:.4f}")
     echo(f"seconds_per_lane_run_2epb={out['lane']:.4f}")
+    med, best, res = spatial_median_run(profile, st, track, px0, speed, duration, default, repeats)
+    out["spatial"] = med
+    echo(
+        f"spatial model (35-DOF cars, two rails, vertical + lateral), 2 elements/bay, dt = {default.dt:g} s: median "
+        f"{med:.3f} s/run over {repeats} (min {best:.3f}) = {med / out[(2, default.dt)]:.2f} x the vertical run; "
+        f"peak car-body lateral acc {np.abs(res.carbody_lat_acc).max():.3f} m/s^2"
+    )
+    echo(f"seconds_per_run_spatial={out['spatial']:.4f}")
     return out
+
+
+def spatial_median_run(profile, st, track, px0, speed, duration, num, repeats):
+    """Median and best seconds of the benchmark case on the spatial model (docs/spatial.md): the 8-car CRH380A
+    with its spatial data, the same structure and vertical profile on both rails, plus TB/T 3352 alignment,
+    cross-level and gauge samples; returns (median, min, last result)."""
+    from settlecheck.analysis.context import PROFILE_DX
+    from settlecheck.analysis.spatial_simulate import LateralTrack, run_spatial
+    from settlecheck.config import library
+    from settlecheck.contact.geometry import contact_table
+    from settlecheck.contact.profiles import profile as profile_of
+    from settlecheck.excitation import irregularity as irr
+    from settlecheck.excitation.rails import COMPONENTS, component_seed, rail_excitation
+    from settlecheck.model.spatial_coupled import (
+        FASTENER_LATERAL_DAMPING,
+        FASTENER_LATERAL_STIFFNESS,
+        RAIL_LATERAL_BENDING_STIFFNESS,
+        contact_arrays,
+        spatial_train_model,
+    )
+    from settlecheck.model.spatial_vehicle import spatial_car
+
+    sp = library.load("spatial_vehicles", "crh380a_spatial")
+    cars = library.load("vehicles", "crh380a").car_sequence(8)
+    built: dict = {}
+    scars = tuple(built.setdefault(id(c), spatial_car(c, sp.car)) for c in cars)
+    train = spatial_train_model(scars, cars, sp.rolling_circle_spacing / 2)
+    table = contact_table(
+        profile_of(sp.wheel_profile),
+        profile_of(sp.rail_profile),
+        nominal_radius=cars[0].wheel_radius,
+        rolling_circle_spacing=sp.rolling_circle_spacing,
+        y_max=0.012,
+        dy=1e-4,
+    )
+    n = len(profile)
+    lateral = [
+        irr.generate_sample(
+            library.load("spectra", f"tbt3352_{c}"), (2, 120), px0, (n - 1) * PROFILE_DX, PROFILE_DX,
+            component_seed(1, c), 0,
+        ).z[:n]
+        for c in COMPONENTS[1:]
+    ]  # fmt: skip
+    exc = rail_excitation(profile, *lateral)
+    args = (
+        train,
+        contact_arrays(table),
+        track,
+        LateralTrack(RAIL_LATERAL_BENDING_STIFFNESS, FASTENER_LATERAL_STIFFNESS, FASTENER_LATERAL_DAMPING),
+        st,
+        px0,
+        PROFILE_DX,
+        exc,
+        speed,
+        -100.0,
+    )
+    run_spatial(*args, 0.01, num)  # compile or cache load
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = run_spatial(*args, duration, num)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), min(times), res

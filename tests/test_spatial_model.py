@@ -193,4 +193,4 @@ def test_time_step_convergence_of_the_lateral_indices(setup):
 
 
 COMPONENTS = ("vertical", "alignment", "cross_level", "gauge")
-TOLERANCES = (0.02, 0.02, 0.01)
+TOLERANCES = (0.005, 0.005, 0.005)

@@ -50,6 +50,8 @@ N_TABLE_COLUMNS = 12
 """Contact table columns: rigid wheelset centre drop [m, down], rigid roll [rad], then per side (left, right)
 rolling radius [m], contact angle [rad], Hertz constant G [m/N^(2/3)], f11 / N^(2/3) and f22 / N^(2/3)
 [N^(1/3)] (Kalker coefficients at the unit-load patch)."""
+CREEP_TOLERANCE = 1e-7
+"""The lateral creep force is converged when its Newton update is below this fraction of P0 [-]."""
 N_EXCITATION = 4
 """Excitation components per grid point: vertical left, vertical right (positive down), lateral left,
 lateral right (positive left) [m]."""
@@ -66,6 +68,21 @@ def _row(tab, y0, dy, y):
     if j >= n - 1:
         return n - 2, 1.0
     return j, p - j
+
+
+@jit
+def _interp_slope(grid, x0, dx, x, lane):
+    """Value [m] and slope [-] of component ``lane`` of the excitation grid (n_x, 4) at ``x``, linear, clamped."""
+    n = grid.shape[0] // N_EXCITATION
+    p = (x - x0) / dx
+    j = int(math.floor(p))
+    if j < 0:
+        return grid[lane], 0.0
+    if j >= n - 1:
+        return grid[(n - 1) * N_EXCITATION + lane], 0.0
+    g0 = grid[j * N_EXCITATION + lane]
+    d = grid[(j + 1) * N_EXCITATION + lane] - g0
+    return g0 + (p - j) * d, d / dx
 
 
 @jit
@@ -103,14 +120,16 @@ def _gc(shp, w, cols, t_el, half):
 
 
 @jit
-def _add_load(y, lane, cols, t_el, base, shp, w, load):
-    """Add the response ``load`` K_eff^-1 N of a unit load at wheel ``w`` to lane ``lane`` of the rail step ``y``."""
+def _add_loads(y, cols, t_el, base, shp, w, load_left, load_right):
+    """Add the responses K_eff^-1 N of the loads at wheelset ``w`` on the left (lane 0) and the right (lane 1) rail
+    to the rail step ``y`` (one pass over the response columns for both rails)."""
     n_cols = cols.shape[2]
+    s0, s1, s2, s3 = shp[w, 0], shp[w, 1], shp[w, 2], shp[w, 3]
     for j in range(n_cols):
-        s = 0.0
-        for k in range(4):
-            s += shp[w, k] * cols[t_el, k, j]
-        y[(base + j) * 2 + lane] += load * s
+        c = s0 * cols[t_el, 0, j] + s1 * cols[t_el, 1, j] + s2 * cols[t_el, 2, j] + s3 * cols[t_el, 3, j]
+        r = (base + j) * 2
+        y[r] += load_left * c
+        y[r + 1] += load_right * c
 
 
 @jit
@@ -162,11 +181,8 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
             uddt = _at(shp, w, e_el, uddy, s)
             work[s] = _at(shp, w, e_el, yy, s)
             work[2 + s] = udt + dt * (1.0 - gamma) * uddt + a1 * (work[s] - ut) - dt * gamma * (a2 * udt + a3 * uddt)
-            work[4 + s] = _interp_lane(grid, g_x0, g_dx, xw, 2 + s, 4)
-            slope = (
-                _interp_lane(grid, g_x0, g_dx, xw + 0.5 * g_dx, 2 + s, 4)
-                - _interp_lane(grid, g_x0, g_dx, xw - 0.5 * g_dx, 2 + s, 4)
-            ) / g_dx
+            value, slope = _interp_slope(grid, g_x0, g_dx, xw, 2 + s)
+            work[4 + s] = value
             work[6 + s] = v * slope  # the wheelset runs over a fixed profile: d/dt r(x_w(t)) = V dr/dx
         y_c = yw - 0.5 * (work[0] + work[4] + work[1] + work[5])
         out_shift[w] = y_c
@@ -210,7 +226,7 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
                     h = fc - fy
                     step = h / (1.0 + kap * cd * f22 * slope)
                     fc -= step
-                    if abs(step) <= 1e-9 * p_static[k]:
+                    if abs(step) <= CREEP_TOLERANCE * p_static[k]:
                         break
                 xi_y = xi_y0 + kap * cd * fc
                 fx, fc, slope = _she(-f11 * xi_x, -f22 * xi_y, limit)
@@ -225,24 +241,27 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
             ly = -fy_t
             out_qy[2 * k] = lz
             out_qy[2 * k + 1] = ly
-            if lz != 0.0:
-                _add_load(yz, s, cols_z, t_el, base_z, shp, w, lz)
-            if ly != 0.0:
-                _add_load(yy, s, cols_y, t_el, base_y, shp, w, ly)
+        # the two rails are independent lanes: both wheels' loads in one pass over the response columns
+        k0 = 4 * w
+        _add_loads(yz, cols_z, t_el, base_z, shp, w, out_qy[k0], out_qy[k0 + 2])
+        _add_loads(yy, cols_y, t_el, base_y, shp, w, out_qy[k0 + 1], out_qy[k0 + 3])
     return STATUS_OK, -1
 
 
 @jit
 def maxwell_update(vehicle, v, v_new, smx, dt):
     """Exact update of the series-joint damper states s' = b . q' - (k_j / c) s over one step with the mean
-    velocity of the step [m] (docs/spatial.md, 'Vehicle')."""
-    mass, mx_b, mx_rate = vehicle[0], vehicle[6], vehicle[7]
+    velocity of the step [m] (docs/spatial.md, 'Vehicle'); b over its non-zero entries ``vehicle[12]``."""
+    mass, mx_b, mx_rate, mx_idx = vehicle[0], vehicle[6], vehicle[7], vehicle[12]
     n_cars, nd = mass.shape
     n_mx = mx_b.shape[1]
     for c in range(n_cars):
         for m in range(n_mx):
             bv = 0.0
-            for i in range(nd):
+            for q in range(mx_idx.shape[2]):
+                i = mx_idx[c, m, q]
+                if i < 0:
+                    break
                 bv += mx_b[c, m, i] * 0.5 * (v[c * nd + i] + v_new[c * nd + i])
             rate = mx_rate[c, m]
             decay = math.exp(-rate * dt)
@@ -261,7 +280,7 @@ def spatial_vehicle_accelerations(vehicle, x, v, smx, gen, acc):
         vehicle[5],
         vehicle[6],
     )
-    mx_k = vehicle[11]
+    mx_k, mx_idx = vehicle[11], vehicle[12]
     n_cars, nd = mass.shape
     n_mx = mx_b.shape[1]
     for car in range(n_cars):
@@ -274,9 +293,11 @@ def spatial_vehicle_accelerations(vehicle, x, v, smx, gen, acc):
             acc[base + i] -= k[car, i, j] * x[base + j] + c[car, i, j] * v[base + j]
         for m in range(n_mx):
             fm = mx_k[car, m] * smx[car * n_mx + m]
-            if fm != 0.0:
-                for i in range(nd):
-                    acc[base + i] -= fm * mx_b[car, m, i]
+            for q in range(mx_idx.shape[2]):
+                i = mx_idx[car, m, q]
+                if i < 0:
+                    break
+                acc[base + i] -= fm * mx_b[car, m, i]
         for i in range(nd):
             acc[base + i] /= mass[car, i]
 
@@ -345,7 +366,7 @@ def spatial_kernel(vehicle, contact, rail_z, rail_y, girders, ground, excitation
       gravity (n_cars, 35), nz_row, nz_col, Maxwell b vectors (n_cars, n_mx, 35), Maxwell rates k_j / c
       (n_cars, n_mx) [1/s], flat index of the y DOF of each wheelset (n_ws,), wheelset offsets behind the
       leading wheelset [m], static wheel loads (n_ws * 2, left first) [N], Maxwell joint stiffness
-      (n_cars, n_mx) [N/m]);
+      (n_cars, n_mx) [N/m], the non-zero entries of each Maxwell b (n_cars, n_mx, k), -1 padded);
     * ``contact`` = (table (n_y, :data:`N_TABLE_COLUMNS`), first y [m], y step [m], r0 [m], b0 [m], mu);
     * ``rail_z``, ``rail_y`` = vertical and lateral rail factors as the vertical kernel's ``rail_factor``;
     * ``girders`` = as the vertical kernel's, per rail; ``ground`` = the same tuple with every fastener on

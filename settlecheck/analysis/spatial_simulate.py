@@ -14,7 +14,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from settlecheck._kernels import STATUS_OK
+from settlecheck._kernels import STATUS_OK, slp_vectorize
 from settlecheck._kernels.spatial import spatial_kernel
 from settlecheck.analysis.simulate import Numerics, SimulationResult, _factor, _raise_diverged, check_stability
 from settlecheck.model.coupled import Structure, TrackModel, window_layout
@@ -163,6 +163,7 @@ def run_spatial(
         train.ws_offset,
         train.static_load,
         train.maxwell_joint,
+        _nonzero_index(train.maxwell_b),
     )
     n_q = m.modal_mass.size * 2
     state = (
@@ -201,9 +202,10 @@ def run_spatial(
     )
     exc = (np.ascontiguousarray(excitation, dtype=float).ravel(), float(profile_x0), float(profile_dx))
     fail = np.zeros(3, dtype=np.int64)
-    status = spatial_kernel(
-        vehicle, contact.kernel_tuple(), rail_z, rail_y, girders, ground, exc, motion, state, outputs, fail
-    )
+    with slp_vectorize():  # the two-rail lanes of the rail helpers, as in the vertical driver
+        status = spatial_kernel(
+            vehicle, contact.kernel_tuple(), rail_z, rail_y, girders, ground, exc, motion, state, outputs, fail
+        )
     if status != STATUS_OK:
         _raise_diverged(status, fail, numerics, label)
     t = (np.arange(n_out) * lay.dec + 0.5 * (lay.dec + 1)) * dt
@@ -230,3 +232,15 @@ def run_spatial(
         wheelset_shift=np.ascontiguousarray(outputs[6]),
         flange_clearance=contact.flange_clearance,
     )
+
+
+def _nonzero_index(b: np.ndarray) -> np.ndarray:
+    """Indices of the non-zero entries of every row b[car, m, :] (n_cars, n_mx, k), padded with -1 [-]."""
+    nz = b != 0
+    k = max(1, int(nz.sum(axis=2).max(initial=0)))
+    out = -np.ones(b.shape[:2] + (k,), dtype=np.int64)
+    for c in range(b.shape[0]):
+        for m in range(b.shape[1]):
+            idx = np.flatnonzero(nz[c, m])
+            out[c, m, : len(idx)] = idx
+    return out
