@@ -5,8 +5,8 @@ fastener bay, at dt = 1e-4 s (trapezoidal rail, the former default) and at the d
 case as 8 lanes of one kernel call. Prints the median seconds per run after a warm-up, the DOFs and steps, the
 cold compile time, the per-case Python set-up time, the numba/llvmlite versions and the load average; the
 last lines are ``seconds_per_run_2epb_dt1e-4=``, ``seconds_per_run_2epb=``, ``seconds_per_run_1epb=`` (default
-step), ``seconds_per_lane_run_2epb=`` (8 lanes, default step) and ``seconds_per_run_spatial=`` (the same case on the
-spatial model, default step).
+step), ``seconds_per_lane_run_2epb=`` (8 lanes, default step), ``spatial_to_vertical_ratio=`` and
+``seconds_per_run_spatial=`` (the same case on the spatial model, default step, with interleaved vertical runs).
 """
 
 from __future__ import annotations
@@ -134,22 +134,28 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
     echo(f"seconds_per_run_2epb={out[(2, default.dt)]:.4f}")
     echo(f"seconds_per_run_1epb={out[(1, default.dt)]:.4f}")
     echo(f"seconds_per_lane_run_2epb={out['lane']:.4f}")
-    med, best, res = spatial_median_run(profile, st, track, px0, speed, duration, default, repeats)
+    med, best, med_v, res = spatial_median_run(veh, profile, st, track, px0, speed, duration, default, repeats)
     out["spatial"] = med
+    out["spatial_ratio"] = med / med_v
     echo(
         f"spatial model (35-DOF cars, two rails, vertical + lateral), 2 elements/bay, dt = {default.dt:g} s: median "
-        f"{med:.3f} s/run over {repeats} (min {best:.3f}) = {med / out[(2, default.dt)]:.2f} x the vertical run; "
-        f"peak car-body lateral acc {np.abs(res.carbody_lat_acc).max():.3f} m/s^2"
+        f"{med:.3f} s/run over {repeats} (min {best:.3f}); vertical runs interleaved with them: median {med_v:.3f} "
+        f"s/run, ratio {out['spatial_ratio']:.2f}; peak car-body lateral acc {np.abs(res.carbody_lat_acc).max():.3f} "
+        "m/s^2"
     )
+    echo(f"spatial_to_vertical_ratio={out['spatial_ratio']:.3f}")
     echo(f"seconds_per_run_spatial={out['spatial']:.4f}")
     return out
 
 
-def spatial_median_run(profile, st, track, px0, speed, duration, num, repeats):
+def spatial_median_run(veh, profile, st, track, px0, speed, duration, num, repeats):
     """Median and best seconds of the benchmark case on the spatial model (docs/spatial.md): the 8-car CRH380A
     with its spatial data, the same structure and vertical profile on both rails, plus TB/T 3352 alignment,
-    cross-level and gauge samples; returns (median, min, last result)."""
+    cross-level and gauge samples. Each spatial run alternates with a vertical run of the same case (``veh``,
+    ``profile``), so that the ratio of the two is measured under the same machine load. Returns (median, min,
+    median of the interleaved vertical runs, last spatial result)."""
     from settlecheck.analysis.context import PROFILE_DX
+    from settlecheck.analysis.simulate import run
     from settlecheck.analysis.spatial_simulate import LateralTrack, run_spatial
     from settlecheck.config import library
     from settlecheck.contact.geometry import contact_table
@@ -200,9 +206,12 @@ def spatial_median_run(profile, st, track, px0, speed, duration, num, repeats):
         -100.0,
     )
     run_spatial(*args, 0.01, num)  # compile or cache load
-    times = []
+    times, vertical = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
         res = run_spatial(*args, duration, num)
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), min(times), res
+        t0 = time.perf_counter()
+        run(veh, track, st, px0, PROFILE_DX, profile, speed, -100.0, duration, num)
+        vertical.append(time.perf_counter() - t0)
+    return statistics.median(times), min(times), statistics.median(vertical), res

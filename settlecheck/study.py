@@ -417,8 +417,7 @@ def assemble(
         method=method,
         generated=timestamp(),
         settlecheck_version=__version__,
-        model_version=MODEL_VERSION
-        + (f"+{SPATIAL_MODEL_VERSION}" if rp.project.analysis.model == "spatial" else ""),
+        model_version=MODEL_VERSION + (f"+{SPATIAL_MODEL_VERSION}" if rp.project.analysis.model == "spatial" else ""),
         rules=tuple(active),
         groups=tuple(groups),
         critical=tuple(critical),

@@ -4,8 +4,6 @@ convergence of the lateral indices (docs/spatial.md, 'Coupled spatial model').""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -101,8 +99,8 @@ def test_static_equilibrium_on_smooth_track(setup):
     assert tr.static_load[0] == pytest.approx(65.00e3, rel=1e-4)
     assert np.allclose(res.wheel_force[late].mean(axis=0), tr.static_load, rtol=1e-5)
     assert np.ptp(res.wheel_force[late], axis=0).max() < 0.025 * tr.static_load[0]
-    delta0 = ca.table[len(ca.table) // 2, 3]
-    y_stat = tr.static_load[0] / math.cos(delta0) * math.sin(delta0)
+    cos0, sin0 = ca.table[len(ca.table) // 2, 3:5]
+    y_stat = tr.static_load[0] / cos0 * sin0
     y_mean = res.wheel_lateral_force[late].mean(axis=0)
     assert np.allclose(y_mean[0::2], y_stat, rtol=0.05)
     assert np.allclose(res.wheel_lateral_force[:, 0::2], -res.wheel_lateral_force[:, 1::2], rtol=0, atol=1e-6)

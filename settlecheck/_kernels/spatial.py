@@ -46,10 +46,12 @@ from settlecheck._kernels.coupled import (
 
 RAILS = (0, 0)
 """Lane tuple of the rail helpers: two lanes, the left (0) and the right (1) rail."""
-N_TABLE_COLUMNS = 12
-"""Contact table columns: rigid wheelset centre drop [m, down], rigid roll [rad], then per side (left, right)
-rolling radius [m], contact angle [rad], Hertz constant G [m/N^(2/3)], f11 / N^(2/3) and f22 / N^(2/3)
-[N^(1/3)] (Kalker coefficients at the unit-load patch)."""
+SIDE_COLUMNS = 6
+"""Contact table columns per side: rolling radius [m], cos and sin of the contact angle [-], Hertz constant G
+[m/N^(2/3)], f11 / N^(2/3) and f22 / N^(2/3) [N^(1/3)] (Kalker coefficients at the unit-load patch)."""
+N_TABLE_COLUMNS = 2 + 2 * SIDE_COLUMNS
+"""Contact table columns: rigid wheelset centre drop [m, down], rigid roll [rad], then :data:`SIDE_COLUMNS` for
+the left and for the right wheel."""
 CREEP_TOLERANCE = 1e-7
 """The lateral creep force is converged when its Newton update is below this fraction of P0 [-]."""
 N_EXCITATION = 4
@@ -149,7 +151,8 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
     ``motion_state`` = (x_new, v_new, yz, yy, uy, udy, uddy, dt); ``forces`` = (normal force warm start
     (n_ws * 2), generalised force on the car DOFs (n_v), Q and Y of every wheel (n_ws * 4) [N], lateral shift
     of every wheelset relative to the track centre line (n_ws) [m], divergence factor, 1 for the rail-implicit
-    contact (0: the rail compliance is left out, for the initial state), work space (8,)).
+    contact (0: the rail compliance is left out, for the initial state), work space (8 + n_ws * 2,): scratch,
+    then the previous lateral creep force of every wheel (Newton warm start)).
     """
     ws_dof, ws_offset, p_static = vehicle[8], vehicle[9], vehicle[10]
     tab, t_y0, t_dy, r0, b0, friction = contact
@@ -158,6 +161,7 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
     cols_y, half_y = rail_y[3], rail_y[4]
     x_new, v_new, yz, yy, uy, udy, uddy, dt = motion_state
     normal, gen, out_qy, out_shift, diverge, implicit, work = forces
+    creep_prev = work[8:]
     gamma = rail_y[10]
     a1, a2, a3 = nm[1], nm[2], nm[3]
     v = speed
@@ -193,14 +197,13 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
             sg = 1.0 - 2.0 * s
             e = sg * b0
             js, fs_ = _row(tab, t_y0, t_dy, yw - (work[s] + work[4 + s]))
-            c0 = 2 + 5 * s
+            c0 = 2 + SIDE_COLUMNS * s
             r = _col(tab, js, fs_, c0)
-            dl = _col(tab, js, fs_, c0 + 1)
-            gh = _col(tab, js, fs_, c0 + 2)
-            f11u = _col(tab, js, fs_, c0 + 3)
-            f22u = _col(tab, js, fs_, c0 + 4)
-            cd = math.cos(dl)
-            sd = math.sin(dl)
+            cd = _col(tab, js, fs_, c0 + 1)
+            sd = _col(tab, js, fs_, c0 + 2)
+            gh = _col(tab, js, fs_, c0 + 3)
+            f11u = _col(tab, js, fs_, c0 + 4)
+            f22u = _col(tab, js, fs_, c0 + 5)
             zr = _at(shp, w, e_el, yz, s)
             zi = _interp_lane(grid, g_x0, g_dx, xw, s, 4)
             d0 = (zw - zrig) - e * (phw - phrig) - zr - zi
@@ -212,24 +215,32 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
             fx = 0.0
             fc = 0.0
             if n_f > 0.0:
-                n23 = n_f ** (2.0 / 3.0)
+                n23 = max(cd * (d0 - gcz * cd * n_f), 0.0) / gh  # N^(2/3) = delta_n / G of the solved contact
                 f11 = f11u * n23
                 f22 = f22u * n23
                 limit = friction * n_f
                 xi_x = (r0 - r) / r0 - e * vps / v - r * vbe / v
                 kap = a1 * gcy / v  # d(rail lateral velocity) / d(lateral rail load), divided by V
                 xi_y0 = (vy + r * vph - work[2 + s] - work[6 + s]) / v - psw - kap * sg * n_f * sd
-                fc = 0.0
+                fc = creep_prev[k]
                 for _it in range(8):  # h(F) = F - F_y(xi_y(F)) is increasing: Newton on the lateral creep force
                     xi_y = xi_y0 + kap * cd * fc
-                    fx, fy, slope = _she(-f11 * xi_x, -f22 * xi_y, limit)
+                    fxl, fyl = -f11 * xi_x, -f22 * xi_y
+                    fx, fy, slope = _she(fxl, fyl, limit)
+                    # dF_y/dF_y,lin = eps + (F_y,lin / F0)^2 (F'_slope - eps), eps = F' / F0 (SHE scales both forces)
+                    f0 = math.hypot(fxl, fyl)
+                    dfy = slope
+                    if f0 > 0.0:
+                        eps = fy / fyl if fyl != 0.0 else slope
+                        dfy = eps + (fyl / f0) ** 2 * (slope - eps)
                     h = fc - fy
-                    step = h / (1.0 + kap * cd * f22 * slope)
+                    step = h / (1.0 + kap * cd * f22 * dfy)
                     fc -= step
                     if abs(step) <= CREEP_TOLERANCE * p_static[k]:
                         break
                 xi_y = xi_y0 + kap * cd * fc
                 fx, fc, slope = _she(-f11 * xi_x, -f22 * xi_y, limit)
+            creep_prev[k] = fc
             fy_t = fc * cd - sg * n_f * sd  # on the wheel, track axes, positive left
             fz_d = -n_f * cd - sg * fc * sd  # on the wheel, positive down
             gen[iw] += fy_t
@@ -430,7 +441,7 @@ def spatial_kernel(vehicle, contact, rail_z, rail_y, girders, ground, excitation
     qd_new = np.zeros(n_q)
     elem = np.zeros(n_ws, dtype=np.int64)
     shp = np.zeros((n_ws, 4))
-    work = np.zeros(8)
+    work = np.zeros(8 + 2 * n_ws)  # contact scratch, then the lateral creep force of every wheel (warm start)
 
     # initial accelerations: the contact forces of the initial (static) state
     if wheel_shape_functions(x_lead0, x0, wheel_offset, elem_len, n, half, elem, shp) >= 0:

@@ -112,7 +112,7 @@ def run_spatial(
     """
     # the vertical model's stability limits, with the spatial wheelsets and the profile Hertz constants
     n_w = train.static_load.size
-    g_min = float(np.min(contact.table[:, [4, 9]]))
+    g_min = float(np.min(contact.table[:, [5, 11]]))  # the Hertz constants of both sides
     probe = SimpleNamespace(
         static_load=train.static_load,
         hertz_g=np.full(n_w, g_min),

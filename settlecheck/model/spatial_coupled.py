@@ -9,7 +9,6 @@ model'.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -187,9 +186,9 @@ class ContactArrays:
 
     Attributes
     ----------
-    table : ndarray (n_y, 12)
-        Rigid centre drop [m, down], rigid roll [rad]; per side (left, right): rolling radius [m], contact angle
-        [rad], Hertz constant [m/N^(2/3)], f11 / N^(2/3), f22 / N^(2/3) [N^(1/3)].
+    table : ndarray (n_y, 14)
+        Rigid centre drop [m, down], rigid roll [rad]; per side (left, right): rolling radius [m], cos and sin of
+        the contact angle [-], Hertz constant [m/N^(2/3)], f11 / N^(2/3), f22 / N^(2/3) [N^(1/3)].
     y0, dy : float
         First lateral shift and step [m].
     r0, b0 : float
@@ -253,9 +252,11 @@ def contact_arrays(
             c11[i], c22[i], _c23, _c33, _ = kalker_coefficients(a1[i], b1[i], poisson)
         if hertz_constant is not None:
             g = np.full(len(y), hertz_constant)
+        delta = np.asarray(getattr(table, f"delta_{side}"))
         cols += [
             getattr(table, f"r_{side}"),
-            getattr(table, f"delta_{side}"),
+            np.cos(delta),
+            np.sin(delta),
             g,
             g_sh * a1 * b1 * c11,
             g_sh * a1 * b1 * c22,
@@ -297,13 +298,13 @@ def static_state(
     p0 = train.static_load.reshape(-1, 2)
     d_stat = np.zeros_like(p0)
     for s in range(2):
-        c0 = 2 + 5 * s
-        delta0, g0 = tab[j0, c0 + 1], tab[j0, c0 + 2]
-        n0 = p0[:, s] / math.cos(delta0)
-        d_stat[:, s] = g0 * n0 ** (2 / 3) / math.cos(delta0)
+        c0 = 2 + 6 * s
+        cos0, sin0, g0 = tab[j0, c0 + 1], tab[j0, c0 + 2], tab[j0, c0 + 3]
+        n0 = p0[:, s] / cos0
+        d_stat[:, s] = g0 * n0 ** (2 / 3) / cos0
         sign = 1.0 if s == 0 else -1.0
         uz[:, s], zr[:, s] = _static_rail(win_z, win_x0, x_lead0, train.ws_offset, p0[:, s])
-        uy[:, s], _ = _static_rail(win_y, win_x0, x_lead0, train.ws_offset, sign * n0 * math.sin(delta0))
+        uy[:, s], _ = _static_rail(win_y, win_x0, x_lead0, train.ws_offset, sign * n0 * sin0)
     irr = np.stack([np.interp(x_ws, grid_x, excitation[:, k]) for k in range(4)], axis=1)
     nd = N_DOF
     x = np.zeros(train.n_cars * nd)
