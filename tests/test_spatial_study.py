@@ -78,3 +78,34 @@ def test_bad_model_and_lateral_spectrum_exit_with_code_2(tmp_path):
     )
     r = CliRunner().invoke(main, ["run", str(f), "-o", str(tmp_path / "o")])
     assert r.exit_code == 2 and "track.irregularity.alignment_spectrum" in r.output
+
+
+def test_governing_figure_shows_the_lateral_channel(tmp_path):
+    """The governing-case figure of a lateral rule shows its own signal: |Y/Q| per wheel, |Y_L + Y_R| per wheelset,
+    the car-body lateral acceleration; its peak is the rule's value."""
+    from settlecheck.analysis import indices as ix
+    from settlecheck.analysis.cases import Case, evaluation_zone, run_case
+    from settlecheck.report.sections import governing_channel
+    from settlecheck.study import run_study
+
+    f = tmp_path / "g.toml"
+    f.write_text(one_car_project(name="g", speeds="300", realizations=1, extra=SPATIAL + RULES))
+    study = run_study(load_project(f), use_cache=False, progress=False)
+    case = Case("CRH380A", 300 / 3.6, "24 m", 0.005, 0)
+    res = run_case(study.context, case)
+    zone = evaluation_zone(study.context.lines["24 m"])
+    expected = {
+        "CN.TB10621.QP": ix.derailment_coefficient(res, zone),
+        "CN.GB5599_2019.H": ix.wheelset_lateral_force(res, zone) / 1e3,
+        "CN.TB10621.CB_AY": ix.carbody_lateral_acceleration(res, zone, "bogie") / 9.81,
+    }
+    results = study.results
+
+    class _Study:  # the finished study with its governing rule replaced by each lateral rule in turn
+        context = study.context
+
+    for rid, value in expected.items():
+        _Study.results = {**results, "governing": {**results["governing"], "rule_id": rid}}
+        h = governing_channel(_Study, case, res)
+        assert h["peak_abs"] == pytest.approx(value, rel=1e-3), rid
+    assert "lateral" in h["ylabel"]

@@ -438,6 +438,34 @@ def governing_channel(study, case, res) -> dict | None:
             peak=float(rate[it, w]),
             peak_x=float(wheel_x[it, w]),
         )
+    elif index in ("derailment_coefficient", "wheelset_lateral_force"):  # spatial model: per wheel / wheelset
+        y, q = res.wheel_lateral_force, res.wheel_force
+        if index == "derailment_coefficient":
+            ok = q >= 0.1 * res.static_load[None, :]
+            sig, label, ylabel = np.abs(y) / np.where(ok, q, 1.0) * ok, "wheel", "derailment coefficient |Y/Q| [–]"
+            xs = wheel_x
+        else:
+            sig, label, ylabel = (
+                np.abs(y[:, 0::2] + y[:, 1::2]) * to_unit,
+                "wheelset",
+                f"wheelset lateral force [{out['unit']}]",
+            )
+            xs = wheel_x[:, 0::2]
+        masked = np.where((xs >= zone[0]) & (xs <= zone[1]), sig, -np.inf)
+        it, w = np.unravel_index(np.argmax(masked), masked.shape)
+        wheel = w if label == "wheel" else 2 * w
+        car = wheel // per_car
+        out.update(
+            channel=f"{label} {w + 1} of the train (car {car + 1})",
+            x=xs[:, w],
+            xlabel=f"position of {label} {w + 1} along the line [m]",
+            signal=sig[:, w],
+            signal_label=f"{label} {w + 1}",
+            ylabel=ylabel,
+            limit_signs=(1,),
+            peak=float(sig[it, w]),
+            peak_x=float(xs[it, w]),
+        )
     elif index == "deck_vertical_acceleration":
         acc = res.girder_acc * to_unit
         it, g = np.unravel_index(np.argmax(np.abs(acc)), acc.shape)
@@ -455,13 +483,15 @@ def governing_channel(study, case, res) -> dict | None:
         )
     else:  # car-body rules (acceleration, ride index): the car and point of the largest |a| in the zone
         loc = rule["location"] if rule["location"] in ("bogie", "centre", "worst") else "bogie"
-        sig = carbody_signals(res, loc) * to_unit
+        lateral = index in ("carbody_lateral_acceleration", "sperling_lateral")  # spatial model
+        channel = "carbody_lat_acc" if lateral else "carbody_acc"
+        sig = carbody_signals(res, loc, channel=channel) * to_unit
         reps = {"centre": 1, "bogie": 2, "worst": 3}[loc]
         inside = np.repeat((car_x >= zone[0]) & (car_x <= zone[1]), reps, axis=1)
         it, ch = np.unravel_index(np.argmax(np.where(inside, np.abs(sig), -np.inf)), sig.shape)
         car = ch // reps
         point = {"centre": 0, "bogie": 1 + ch % 2, "worst": ch % 3}[loc]
-        acc = res.carbody_acc[:, car, :] * to_unit
+        acc = getattr(res, channel)[:, car, :] * to_unit
         other_point = 0 if point > 0 else 1 + int(np.argmax(np.max(np.abs(acc[:, 1:]), axis=0)))
         in_zone = (car_x[:, car] >= zone[0]) & (car_x[:, car] <= zone[1])
         out.update(
@@ -470,7 +500,7 @@ def governing_channel(study, case, res) -> dict | None:
             xlabel=f"position of the centre of car {car + 1} along the line [m]",
             signal=acc[:, point],
             signal_label=f"car {car + 1}, {_SHORT[point]}",
-            ylabel=f"car-body acceleration [{out['unit']}]",
+            ylabel=f"car-body {'lateral ' if lateral else ''}acceleration [{out['unit']}]",
             limit_signs=(1, -1),
             peak=float(acc[it, point]),
             peak_x=float(car_x[it, car]),
