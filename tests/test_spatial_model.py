@@ -192,3 +192,26 @@ def test_time_step_convergence_of_the_lateral_indices(setup):
 
 COMPONENTS = ("vertical", "alignment", "cross_level", "gauge")
 TOLERANCES = (0.005, 0.005, 0.005)
+
+
+def test_element_convergence_of_the_lateral_indices(setup):
+    """Q/P, wheelset lateral force and car-body lateral acceleration with 2 rail elements per fastener bay (the
+    default) against 4 (same case as the time-step test)."""
+    x, st = _line(setup, 3, 500.0)
+    exc = rail_excitation(*(_sample(f"tbt3352_{c}", x, k) for k, c in enumerate(COMPONENTS)))
+    tr = _train(setup)
+    ca = contact_arrays(setup["table"])
+    zone = (0.0, 3 * 32.6)
+    out = {}
+    for epb in (2, 4):
+        res = run_spatial(
+            tr, ca, setup["track"], setup["lateral"], st, x[0], DX, exc, 300 / 3.6, -40.0, 2.6,
+            Numerics(elements_per_bay=epb),
+        )  # fmt: skip
+        out[epb] = (
+            ix.derailment_coefficient(res, zone),
+            ix.wheelset_lateral_force(res, zone),
+            ix.carbody_lateral_acceleration(res, zone),
+        )
+    for k in range(3):
+        assert out[2][k] == pytest.approx(out[4][k], rel=0.005)
