@@ -184,13 +184,15 @@ def rules(ctx):
 @click.argument("name")
 def rules_show(name):
     """Print every rule of a rule set with limit, clause and evidence."""
-    from settlecheck.rules.registry import NEEDS_SPATIAL, NEEDS_STATIC_ZK, RuleRegistry
+    from settlecheck.rules.registry import NEEDS_SPATIAL, NEEDS_STATIC_ZK, SPATIAL_INDICES, RuleRegistry
 
     rs = RuleRegistry.discover().load(name)
     click.echo(f"{rs.ruleset.name} ({rs.ruleset.code} {rs.ruleset.edition})\nsource: {rs.ruleset.source}\n")
     for r in rs.rule:
         flag = ""
-        if r.index in NEEDS_SPATIAL:
+        if r.index in SPATIAL_INDICES:
+            flag = '  [not evaluated: needs the spatial model, [analysis] model = "spatial"]'
+        elif r.index in NEEDS_SPATIAL:
             flag = "  [not evaluated: needs the spatial model]"
         elif r.index in NEEDS_STATIC_ZK:
             flag = "  [not evaluated: needs a static ZK-load analysis]"
