@@ -11,7 +11,8 @@ bending (on laterally rigid supports), each with its own banded Newmark factor. 
 3. ``wheel_shape_functions`` -- element and Hermite shape functions under each wheelset (both rails);
 4. ``fastener_loads`` -- girder motion under the fasteners of both rails (vertical); the lateral fasteners
    stand on rigid ground (laterally rigid girders, stated in docs/spatial.md);
-5. ``rail_free_step`` -- vertical and lateral Newmark steps of both rails without the wheel loads;
+5. :func:`rail_free_step_2` -- vertical and lateral Newmark steps of both rails without the wheel loads (the
+   vertical kernel's ``rail_free_step`` with both rails' substitutions carried in registers);
 6. :func:`spatial_contact` -- per wheel: the rigid contact geometry from the tables against the lateral
    shift, Hertz normal force solved implicitly in the vertical rail (as in the vertical kernel), Kalker
    creep forces with Shen-Hedrick-Elkins saturation solved implicitly in the lateral rail velocity (a
@@ -37,7 +38,6 @@ from settlecheck._kernels.coupled import (
     fastener_loads,
     girder_accelerations,
     newmark_coefficients,
-    rail_free_step,
     rail_update,
     shift_window,
     wheel_shape_functions,
@@ -57,6 +57,82 @@ CREEP_TOLERANCE = 1e-7
 N_EXCITATION = 4
 """Excitation components per grid point: vertical left, vertical right (positive down), lateral left,
 lateral right (positive left) [m]."""
+
+
+@jit
+def rail_free_step_2(rail_factor, nm, u, ud, udd, w, y, fext):
+    """:func:`settlecheck._kernels.coupled.rail_free_step` for the two rails (2 lanes), with the substitutions
+    of both rails carried in registers (the one-lane scheme of that function, twice side by side); same result
+    to rounding (tested)."""
+    lower, dinv, m_band = rail_factor[0], rail_factor[1], rail_factor[2]
+    n = lower.shape[1]
+    a0, a2, a3 = nm[0], nm[2], nm[3]
+    for i in range(2 * n):
+        w[i] = a0 * u[i] + a2 * ud[i] + a3 * udd[i]
+    for i in (0, 1, n - 2, n - 1):
+        for lane in range(2):
+            s = m_band[0, i] * w[2 * i + lane]
+            for d in range(1, 4):
+                if i + d < n:
+                    s += m_band[d, i] * w[2 * (i + d) + lane]
+                if i - d >= 0:
+                    s += m_band[d, i - d] * w[2 * (i - d) + lane]
+            y[2 * i + lane] = s + fext[2 * i + lane]
+    mw0, mw_tl, mw_tr, mw_w, mw_tr3 = m_band[0, 2], m_band[1, 1], m_band[1, 2], m_band[2, 2], m_band[3, 2]
+    mt0, mt_wl, mt_t, mt_wr = m_band[0, 3], m_band[3, 0], m_band[2, 3], m_band[1, 3]
+    for j in range(1, n // 2 - 1):
+        i = 4 * j
+        for lane in range(2):
+            r = i + lane
+            y[r] = (
+                mw0 * w[r]
+                + mw_w * (w[r - 4] + w[r + 4])
+                + mw_tl * w[r - 2]
+                + mw_tr * w[r + 2]
+                + mw_tr3 * w[r + 6]
+                + fext[r]
+            )
+            r1 = r + 2
+            y[r1] = (
+                mt0 * w[r1]
+                + mt_t * (w[r1 - 4] + w[r1 + 4])
+                + mt_wl * w[r1 - 6]
+                + mt_wr * w[r1 + 2]
+                + mw_tr * w[r1 - 2]
+                + fext[r1]
+            )
+    l1, l2, l3 = lower[1], lower[2], lower[3]
+    for i in range(1, min(3, n)):
+        for d in range(1, i + 1):
+            for lane in range(2):
+                y[2 * i + lane] -= lower[d, i] * y[2 * (i - d) + lane]
+    p1, p2, p3 = y[4], y[2], y[0]
+    q1, q2, q3 = y[5], y[3], y[1]
+    for i in range(3, n):
+        e1, e2, e3 = l1[i], l2[i], l3[i]
+        cur = y[2 * i] - e3 * p3 - e2 * p2 - e1 * p1
+        cuq = y[2 * i + 1] - e3 * q3 - e2 * q2 - e1 * q1
+        y[2 * i] = cur
+        y[2 * i + 1] = cuq
+        p3, p2, p1 = p2, p1, cur
+        q3, q2, q1 = q2, q1, cuq
+    for i in range(n - 1, n - 4, -1):
+        for lane in range(2):
+            x = y[2 * i + lane] * dinv[i]
+            for d in range(1, 4):
+                if i + d < n:
+                    x -= lower[d, i + d] * y[2 * (i + d) + lane]
+            y[2 * i + lane] = x
+    p1, p2, p3 = y[2 * (n - 3)], y[2 * (n - 2)], y[2 * (n - 1)]
+    q1, q2, q3 = y[2 * (n - 3) + 1], y[2 * (n - 2) + 1], y[2 * (n - 1) + 1]
+    for i in range(n - 4, -1, -1):
+        di, e1, e2, e3 = dinv[i], l1[i + 1], l2[i + 2], l3[i + 3]
+        cur = y[2 * i] * di - e3 * p3 - e2 * p2 - e1 * p1
+        cuq = y[2 * i + 1] * di - e3 * q3 - e2 * q2 - e1 * q1
+        y[2 * i] = cur
+        y[2 * i + 1] = cuq
+        p3, p2, p1 = p2, p1, cur
+        q3, q2, q1 = q2, q1, cuq
 
 
 @jit
@@ -491,8 +567,8 @@ def spatial_kernel(vehicle, contact, rail_z, rail_y, girders, ground, excitation
         fastener_loads(
             RAILS, ground, fast0, shift_dofs, k_py, c_py, nm, uy, udy, uddy, q_ground, q_ground, zb_y, zbd_y, fext_y
         )
-        rail_free_step(RAILS, rail_z, nm, uz, udz, uddz, wbuf, yz, fext_z)
-        rail_free_step(RAILS, rail_y, nm, uy, udy, uddy, wbuf, yy, fext_y)
+        rail_free_step_2(rail_z, nm, uz, udz, uddz, wbuf, yz, fext_z)
+        rail_free_step_2(rail_y, nm, uy, udy, uddy, wbuf, yy, fext_y)
         gen[:] = 0.0
         st, w_bad = spatial_contact(
             vehicle,
