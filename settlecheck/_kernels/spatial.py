@@ -172,10 +172,12 @@ def _col(tab, j, f, c):
 @jit
 def _she(fx, fy, limit):
     """Shen-Hedrick-Elkins saturation of the linear creep forces (fx, fy) [N] with the friction limit mu N [N];
-    returns the saturated forces and d(F')/d(F0) [-] (docs/spatial.md, 'Contact')."""
+    returns the saturated forces, d(F')/d(F0) [-], eps = F'/F0 [-] and F0 = |(fx, fy)| [N] (docs/spatial.md,
+    'Contact')."""
     f0 = math.hypot(fx, fy)
     if f0 == 0.0 or limit <= 0.0:
-        return 0.0, 0.0, 1.0 if limit > 0.0 else 0.0
+        one = 1.0 if limit > 0.0 else 0.0
+        return 0.0, 0.0, one, one, f0
     b = f0 / limit
     if b <= 3.0:
         fs = limit * (b - b * b / 3.0 + b * b * b / 27.0)
@@ -184,7 +186,7 @@ def _she(fx, fy, limit):
         fs = limit
         slope = 0.0
     eps = fs / f0
-    return fx * eps, fy * eps, slope
+    return fx * eps, fy * eps, slope, eps, f0
 
 
 @jit
@@ -300,22 +302,14 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
                 xi_y0 = (vy + r * vph - work[2 + s] - work[6 + s]) / v - psw - kap * sg * n_f * sd
                 fc = creep_prev[k]
                 for _it in range(8):  # h(F) = F - F_y(xi_y(F)) is increasing: Newton on the lateral creep force
-                    xi_y = xi_y0 + kap * cd * fc
-                    fxl, fyl = -f11 * xi_x, -f22 * xi_y
-                    fx, fy, slope = _she(fxl, fyl, limit)
-                    # dF_y/dF_y,lin = eps + (F_y,lin / F0)^2 (F'_slope - eps), eps = F' / F0 (SHE scales both forces)
-                    f0 = math.hypot(fxl, fyl)
-                    dfy = slope
-                    if f0 > 0.0:
-                        eps = fy / fyl if fyl != 0.0 else slope
-                        dfy = eps + (fyl / f0) ** 2 * (slope - eps)
-                    h = fc - fy
-                    step = h / (1.0 + kap * cd * f22 * dfy)
+                    fyl = -f22 * (xi_y0 + kap * cd * fc)
+                    fx, fy, slope, eps, f0 = _she(-f11 * xi_x, fyl, limit)
+                    # dF_y/dF_y,lin = eps + (F_y,lin / F0)^2 (F'_slope - eps): SHE scales both forces by eps
+                    dfy = eps + (fyl / f0) ** 2 * (slope - eps) if f0 > 0.0 else slope
+                    step = (fc - fy) / (1.0 + kap * cd * f22 * dfy)
                     fc -= step
                     if abs(step) <= CREEP_TOLERANCE * p_static[k]:
                         break
-                xi_y = xi_y0 + kap * cd * fc
-                fx, fc, slope = _she(-f11 * xi_x, -f22 * xi_y, limit)
             creep_prev[k] = fc
             fy_t = fc * cd - sg * n_f * sd  # on the wheel, track axes, positive left
             fz_d = -n_f * cd - sg * fc * sd  # on the wheel, positive down
