@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS_OK, STATUS_WINDOW, jit
+from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS_OK, STATUS_WINDOW, jit_noalias
 from settlecheck._kernels.coupled import (
     _hertz_newton,
     _interp_lane,
@@ -59,7 +59,7 @@ N_EXCITATION = 4
 lateral right (positive left) [m]."""
 
 
-@jit
+@jit_noalias
 def rail_free_step_2(rail_factor, nm, u, ud, udd, w, y, fext):
     """:func:`settlecheck._kernels.coupled.rail_free_step` for the two rails (2 lanes), with the substitutions
     of both rails carried in registers (the one-lane scheme of that function, twice side by side); same result
@@ -135,7 +135,7 @@ def rail_free_step_2(rail_factor, nm, u, ud, udd, w, y, fext):
         q3, q2, q1 = q2, q1, cuq
 
 
-@jit
+@jit_noalias
 def _row(tab, y0, dy, y):
     """(index, fraction) of the linear interpolation of a uniform table at ``y`` [m], clamped at its ends."""
     n = tab.shape[0]
@@ -148,7 +148,7 @@ def _row(tab, y0, dy, y):
     return j, p - j
 
 
-@jit
+@jit_noalias
 def _interp_slope(grid, x0, dx, x, lane):
     """Value [m] and slope [-] of component ``lane`` of the excitation grid (n_x, 4) at ``x``, linear, clamped."""
     n = grid.shape[0] // N_EXCITATION
@@ -163,13 +163,13 @@ def _interp_slope(grid, x0, dx, x, lane):
     return g0 + (p - j) * d, d / dx
 
 
-@jit
+@jit_noalias
 def _col(tab, j, f, c):
     """Column ``c`` of a table at (index, fraction) from :func:`_row`."""
     return tab[j, c] + f * (tab[j + 1, c] - tab[j, c])
 
 
-@jit
+@jit_noalias
 def _she(fx, fy, limit):
     """Shen-Hedrick-Elkins saturation of the linear creep forces (fx, fy) [N] with the friction limit mu N [N];
     returns the saturated forces, d(F')/d(F0) [-], eps = F'/F0 [-] and F0 = |(fx, fy)| [N] (docs/spatial.md,
@@ -189,7 +189,7 @@ def _she(fx, fy, limit):
     return fx * eps, fy * eps, slope, eps, f0
 
 
-@jit
+@jit_noalias
 def _gc(shp, w, cols, t_el, half):
     """Local compliance N^T K_eff^-1 N of a rail under wheel ``w`` [m/N]."""
     g = 0.0
@@ -199,7 +199,7 @@ def _gc(shp, w, cols, t_el, half):
     return g
 
 
-@jit
+@jit_noalias
 def _add_loads(y, cols, t_el, base, shp, w, load_left, load_right):
     """Add the responses K_eff^-1 N of the loads at wheelset ``w`` on the left (lane 0) and the right (lane 1) rail
     to the rail step ``y`` (one pass over the response columns for both rails)."""
@@ -212,7 +212,7 @@ def _add_loads(y, cols, t_el, base, shp, w, load_left, load_right):
         y[r + 1] += load_right * c
 
 
-@jit
+@jit_noalias
 def _at(shp, w, e, u, lane):
     """Rail field ``u`` (2 lanes) interpolated under wheel ``w`` in element ``e``."""
     s = 0.0
@@ -221,7 +221,7 @@ def _at(shp, w, e, u, lane):
     return s
 
 
-@jit
+@jit_noalias
 def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, speed, elem, shp, motion_state, forces):
     """Wheel-rail forces of every wheel at t_{n+1} (docs/spatial.md, 'Contact'); adds the rail loads to the
     free rail steps. Returns (status, wheel) with status 0 on success.
@@ -329,7 +329,7 @@ def spatial_contact(vehicle, contact, excitation, rail_z, rail_y, nm, x_lead, sp
     return STATUS_OK, -1
 
 
-@jit
+@jit_noalias
 def maxwell_update(vehicle, v, v_new, smx, dt):
     """Exact update of the series-joint damper states s' = b . q' - (k_j / c) s over one step with the mean
     velocity of the step [m] (docs/spatial.md, 'Vehicle'); b over its non-zero entries ``vehicle[12]``."""
@@ -349,7 +349,7 @@ def maxwell_update(vehicle, v, v_new, smx, dt):
             smx[c * n_mx + m] = smx[c * n_mx + m] * decay + bv * (1.0 - decay) / rate
 
 
-@jit
+@jit_noalias
 def spatial_vehicle_accelerations(vehicle, x, v, smx, gen, acc):
     """Car accelerations M^-1 (F_g - K q - C q' - sum k_j s b + Q_contact) [m/s^2, rad/s^2] (docs/spatial.md)."""
     mass, k, c, grav, nz_row, nz_col, mx_b = (
@@ -383,7 +383,7 @@ def spatial_vehicle_accelerations(vehicle, x, v, smx, gen, acc):
             acc[base + i] /= mass[car, i]
 
 
-@jit
+@jit_noalias
 def _average_lanes(a):
     """Make both lanes of a 2-lane girder array their mean (one girder carries both rails)."""
     for i in range(a.shape[0] // 2):
@@ -392,7 +392,7 @@ def _average_lanes(a):
         a[2 * i + 1] = m
 
 
-@jit
+@jit_noalias
 def spatial_record(vehicle, girders, acc, qy, shift, q, qdd, uz, elem, shp, out_i, outputs):
     """Add the current output values to block ``out_i`` (docs/spatial.md, 'Outputs')."""
     out_body, out_lat, out_bogie, out_qy, out_girder, out_rail, out_shift = outputs
@@ -424,7 +424,7 @@ def spatial_record(vehicle, girders, acc, qy, shift, q, qdd, uz, elem, shp, out_
     out_rail[out_i] += _at(shp, 0, elem[0], uz, 0)
 
 
-@jit
+@jit_noalias
 def _scale_outputs(outputs, out_i, inv):
     """Divide block ``out_i`` of every output channel by its number of samples."""
     for a in (outputs[0], outputs[1], outputs[2], outputs[4]):
@@ -437,7 +437,7 @@ def _scale_outputs(outputs, out_i, inv):
     outputs[5][out_i] *= inv
 
 
-@jit
+@jit_noalias
 def spatial_kernel(vehicle, contact, rail_z, rail_y, girders, ground, excitation, motion, state, outputs, fail):
     """Run ``n_steps`` steps of one spatial run; block-averaged outputs every ``dec`` steps.
 
