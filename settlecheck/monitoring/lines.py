@@ -27,6 +27,7 @@ the girder end. Hence adjacent chainages differ by the girder length plus the ga
 from __future__ import annotations
 
 import csv
+import dataclasses
 import tomllib
 from dataclasses import dataclass
 from functools import cached_property
@@ -41,6 +42,8 @@ from settlecheck.excitation.geometry import LineGeometry, line_geometry
 
 PIER_COLUMNS = ("pier_id", "chainage_m", "span_back", "span_ahead")
 """Header of a CSV pier table."""
+DYNAMIC_KEYS = ("fleet", "track", "rules", "analysis", "compute", "monitor")
+"""Top-level tables of a line file read by the dynamic screening (:mod:`settlecheck.monitoring.dynamic`)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,6 +61,7 @@ class LineInfo:
         "chainage_tolerance_m", default=0.05, gt=0, le=1, doc="allowed |chainage difference - (length + gap)|"
     )
     piers_csv: str | None = spec("piers_csv", default=None, doc="CSV pier table (instead of [[pier]] tables)")
+    surveys_csv: str | None = spec("surveys_csv", default=None, doc="survey table read by `settlecheck monitor`")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -107,7 +111,9 @@ class MonitoredLine:
     rail : RailData
     fastener : FastenerData
     file : str
-        The line file (for messages).
+        The file the piers come from (for messages): the line file, or its CSV pier table.
+    line_file : str or None
+        The TOML line file (None for a line given as a CSV pier table only).
     """
 
     info: LineInfo
@@ -116,6 +122,7 @@ class MonitoredLine:
     rail: library.RailData
     fastener: library.FastenerData
     file: str
+    line_file: str | None = None
 
     @cached_property
     def ids(self) -> tuple[str, ...]:
@@ -179,9 +186,9 @@ def load_line(path: str | Path) -> MonitoredLine:
     except tomllib.TOMLDecodeError as exc:
         raise InputError(str(path), "", f"malformed TOML: {exc}") from None
     file = str(path)
-    unknown = set(data) - {"line", "pier"}
+    unknown = set(data) - {"line", "pier", *DYNAMIC_KEYS}
     if unknown:
-        raise InputError(file, sorted(unknown)[0], "unknown key; allowed keys: line, pier")
+        raise InputError(file, sorted(unknown)[0], f"unknown key; allowed keys: line, pier, {', '.join(DYNAMIC_KEYS)}")
     if "line" not in data:
         raise InputError(file, "line", "missing required table [line]")
     info = from_dict(LineInfo, data["line"], file, "line")
@@ -192,7 +199,8 @@ def load_line(path: str | Path) -> MonitoredLine:
         csv_path = csv_path if csv_path.is_absolute() else path.parent / csv_path
         if not csv_path.exists():
             raise InputError(file, "line.piers_csv", f"pier table {str(csv_path)!r} not found")
-        return build_line(info, read_pier_csv(csv_path), str(csv_path), path.parent, line_file=file)
+        line = build_line(info, read_pier_csv(csv_path), str(csv_path), path.parent, line_file=file)
+        return dataclasses.replace(line, line_file=file)
     entries = data.get("pier")
     if not isinstance(entries, list) or not entries:
         raise InputError(file, "pier", "missing [[pier]] tables (or line.piers_csv)")
@@ -200,7 +208,7 @@ def load_line(path: str | Path) -> MonitoredLine:
     for i, e in enumerate(entries):
         p = from_dict(PierEntry, e, file, f"pier[{i}]")
         piers.append(Pier(p.id, p.chainage, p.span_back.strip(), p.span_ahead.strip(), f"pier[{i}]"))
-    return build_line(info, piers, file, path.parent)
+    return dataclasses.replace(build_line(info, piers, file, path.parent), line_file=file)
 
 
 def read_pier_csv(path: str | Path) -> list[Pier]:

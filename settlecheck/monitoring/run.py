@@ -1,0 +1,606 @@
+"""``settlecheck monitor``: static and dynamic screening of a line, verification, speed restrictions, the gate.
+
+:func:`run_monitoring` chains, for a line file and its survey table:
+
+1. the static screening of every survey (:func:`~settlecheck.monitoring.screening.screen_line`: uniform and
+   differential settlement, rail deformation, forecasts);
+2. when the line file has a ``[[fleet]]``: the dynamic screening of every survey by superposition
+   (:mod:`settlecheck.monitoring.dynamic`; one group of full runs per window type, train and speed, cached);
+3. for the gate survey (``survey``; default the latest): full-run verification of every (location, train, speed)
+   whose screened utilisation is at least ``[monitor] verify_margin``; the full-run values replace the screened
+   ones, and their differences are the stated screening error;
+4. speed restrictions for every location that fails a dynamic rule at a train's operating speed (the highest
+   speed of its ``speeds_kmh``): the highest speed, going down from the operating speed in steps of
+   ``restriction_step_kmh`` to ``restriction_min_kmh``, at which every applicable dynamic rule holds, found on
+   the superposition and confirmed by a full run (a failing full run continues the search one step lower);
+   a location failing a static rule gets none (no speed restores a static settlement limit);
+5. the gate: a location fails when a static rule or (after verification) a dynamic rule fails in the gate survey.
+
+Utilisation = index value / limit [-] (every screened rule is an upper limit); a location's dynamic utilisation is
+the largest over the applicable dynamic rules, trains, speeds, realizations and the two rails.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tempfile
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from settlecheck import MODEL_VERSION, __version__
+from settlecheck.analysis.cache import ResultCache, task_key
+from settlecheck.analysis.execution import Task, run_tasks
+from settlecheck.analysis.sweep import WORKER_CONTEXTS, context_for
+from settlecheck.config._schema import from_dict
+from settlecheck.errors import InputError
+from settlecheck.monitoring import dynamic as dyn
+from settlecheck.monitoring.lines import MonitoredLine, load_line
+from settlecheck.monitoring.screening import LineScreening, location_windows, screen_line
+from settlecheck.monitoring.surveys import SurveyTable, load_surveys
+from settlecheck.rules.evaluate import STATUS_FAIL, STATUS_PASS
+from settlecheck.units import to_kmh
+
+MM = 1e-3
+
+
+@dataclass(frozen=True)
+class RuleValues:
+    """Screened dynamic values of one (train, speed) for every survey.
+
+    Attributes
+    ----------
+    train : str
+    speed : float
+        [m/s].
+    utilisation : dict of str to ndarray
+        Rule id -> (n_surveys, n_supports) utilisation [-] (worst realization and rail; NaN: not applicable).
+    rail : ndarray of int
+        (n_surveys, n_supports): governing rail (0 left, 1 right) of the largest utilisation.
+    """
+
+    train: str
+    speed: float
+    utilisation: dict[str, np.ndarray]
+    rail: np.ndarray
+
+    def max_utilisation(self) -> np.ndarray:
+        """(n_surveys, n_supports) largest utilisation over the rules [-]."""
+        return np.max(np.stack(list(self.utilisation.values())), axis=0) if self.utilisation else None
+
+
+@dataclass(frozen=True)
+class VerifiedCase:
+    """A full-run verification of one location, train and speed in the gate survey (values in SI)."""
+
+    pier: str
+    train: str
+    speed: float
+    rail: str
+    rule_id: str
+    limit: float
+    screened: float
+    full: float
+
+    @property
+    def error(self) -> float:
+        """Screening error relative to the full run [-]."""
+        return (self.screened - self.full) / self.full if self.full else 0.0
+
+    def to_json(self) -> dict:
+        """Plain dict (speed in km/h)."""
+        return {
+            "pier": self.pier,
+            "train": self.train,
+            "speed_kmh": round(to_kmh(self.speed), 6),
+            "rail": self.rail,
+            "rule_id": self.rule_id,
+            "limit_si": self.limit,
+            "screened_si": self.screened,
+            "full_si": self.full,
+            "relative_error": self.error,
+            "status": STATUS_PASS if self.full <= self.limit else STATUS_FAIL,
+        }
+
+
+@dataclass(frozen=True)
+class SpeedRestriction:
+    """Speed restriction of one location for one train (speeds in m/s)."""
+
+    pier: str
+    chainage: float
+    train: str
+    operating_speed: float
+    failing_rules: tuple[str, ...]
+    status: str
+    speed: float | None
+    utilisation: float | None
+    verified: bool
+    steps: int
+
+    def to_json(self) -> dict:
+        """Plain dict (speeds in km/h)."""
+        return {
+            "pier": self.pier,
+            "chainage_m": self.chainage,
+            "train": self.train,
+            "operating_speed_kmh": round(to_kmh(self.operating_speed), 6),
+            "failing_rules": list(self.failing_rules),
+            "status": self.status,
+            "restricted_speed_kmh": None if self.speed is None else round(to_kmh(self.speed), 6),
+            "utilisation_at_restricted_speed": self.utilisation,
+            "verified_by_full_run": self.verified,
+            "speeds_tried": self.steps,
+        }
+
+
+@dataclass(frozen=True)
+class LocationVerdict:
+    """Gate outcome of one location in the gate survey."""
+
+    pier: str
+    chainage: float
+    static_utilisation: float
+    dynamic_utilisation: float | None
+    failures: tuple[str, ...]
+
+    @property
+    def status(self) -> str:
+        """ "pass" or "fail"."""
+        return STATUS_FAIL if self.failures else STATUS_PASS
+
+
+@dataclass(frozen=True)
+class MonitoringResult:
+    """Everything ``settlecheck monitor`` found (see the module docstring); SI inside, ``to_json`` at the edge."""
+
+    line: MonitoredLine
+    surveys: SurveyTable
+    static: LineScreening
+    gate_survey: int
+    dynamic: tuple[RuleValues, ...]
+    rule_limits: dict[str, tuple[str, float, str]]
+    verification: tuple[VerifiedCase, ...]
+    restrictions: tuple[SpeedRestriction, ...]
+    verdicts: tuple[LocationVerdict, ...]
+    inputs: dict
+    seeds: dict
+    execution: dict = field(default_factory=dict)
+
+    @property
+    def dynamic_utilisation(self) -> np.ndarray | None:
+        """(n_surveys, n_supports) screened dynamic utilisation, largest over trains, speeds and rules [-]
+        (gate survey: verified values where verified)."""
+        if not self.dynamic:
+            return None
+        return np.max(np.stack([d.max_utilisation() for d in self.dynamic if d.utilisation]), axis=0)
+
+    @property
+    def passed(self) -> bool:
+        """No location fails in the gate survey."""
+        return all(v.status == STATUS_PASS for v in self.verdicts)
+
+    @property
+    def failing(self) -> tuple[LocationVerdict, ...]:
+        """Failing locations of the gate survey."""
+        return tuple(v for v in self.verdicts if v.status == STATUS_FAIL)
+
+    def screening_error(self) -> dict:
+        """Largest |relative error| of the screening against the full runs, in all and per rule [-]."""
+        per_rule: dict[str, float] = {}
+        for v in self.verification:
+            per_rule[v.rule_id] = max(per_rule.get(v.rule_id, 0.0), abs(v.error))
+        return {
+            "verified_cases": len({(v.pier, v.train, v.speed) for v in self.verification}),
+            "max_abs_relative_error": max(per_rule.values(), default=None),
+            "per_rule": per_rule,
+        }
+
+    def to_json(self) -> dict:
+        """results.json of a monitoring run (format: docs/monitoring.md)."""
+        dyn_u = self.dynamic_utilisation
+        return {
+            "settlecheck_version": __version__,
+            "model_version": MODEL_VERSION,
+            "kind": "monitoring",
+            "line": self.line.info.name,
+            "synthetic": self.line.info.synthetic,
+            "input_sha256": self.inputs,
+            "seeds": self.seeds,
+            "gate_survey": self.surveys.surveys[self.gate_survey],
+            "passed": self.passed,
+            "static": self.static.to_json(),
+            "dynamic": {
+                "rules": {
+                    rid: {"title": t, "limit_si": lim, "unit": u} for rid, (t, lim, u) in self.rule_limits.items()
+                },
+                "utilisation": None
+                if dyn_u is None
+                else {s: _round(dyn_u[j]) for j, s in enumerate(self.surveys.surveys)},
+                "gate": [
+                    {
+                        "train": d.train,
+                        "speed_kmh": round(to_kmh(d.speed), 6),
+                        "utilisation": {rid: _round(u[self.gate_survey]) for rid, u in d.utilisation.items()},
+                    }
+                    for d in self.dynamic
+                ],
+            },
+            "verification": [v.to_json() for v in self.verification],
+            "screening_error": self.screening_error(),
+            "speed_restrictions": [r.to_json() for r in self.restrictions],
+            "locations": [
+                {
+                    "pier": v.pier,
+                    "chainage_m": v.chainage,
+                    "status": v.status,
+                    "static_utilisation": round(v.static_utilisation, 6),
+                    "dynamic_utilisation": None if v.dynamic_utilisation is None else round(v.dynamic_utilisation, 6),
+                    "failures": list(v.failures),
+                }
+                for v in self.verdicts
+            ],
+            "execution": self.execution,
+        }
+
+
+def _round(a, digits: int = 6) -> list:
+    return [None if not np.isfinite(v) else round(float(v), digits) for v in a]
+
+
+def file_sha256(path: str | Path) -> str:
+    """sha256 of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def surveys_path_of(line: MonitoredLine, surveys: str | Path | None) -> Path:
+    """The survey table: ``surveys`` if given, else ``[line] surveys_csv`` relative to the line file."""
+    if surveys is not None:
+        return Path(surveys)
+    if line.info.surveys_csv is None:
+        raise InputError(line.line_file or line.file, "line.surveys_csv", "no survey table: set it or give --surveys")
+    p = Path(line.info.surveys_csv)
+    return p if p.is_absolute() else Path(line.line_file or line.file).parent / p
+
+
+def gate_index(surveys: SurveyTable, survey: str | None, file: str = "<command line>") -> int:
+    """Index of the gate survey: by label or by date (a survey whose readings include that date); default last."""
+    if survey is None:
+        return surveys.n_surveys - 1
+    if survey in surveys.surveys:
+        return surveys.surveys.index(survey)
+    try:
+        d = np.datetime64(survey, "D")
+    except ValueError:
+        d = None
+    if d is not None:
+        hits = [j for j in range(surveys.n_surveys) if np.any(surveys.dates[j] == d)]
+        if hits:
+            return hits[-1]
+    raise InputError(
+        file,
+        "--survey",
+        f"{survey!r} is neither a survey label nor a survey date; surveys: {', '.join(surveys.surveys)}",
+    )
+
+
+def _static_rules_of(line: MonitoredLine) -> tuple[tuple[str, ...], dict | None]:
+    """Rule sets and overrides of the line file's [rules] (default TB 10621-2014)."""
+    if line.line_file is None:
+        return ("tb10621-2014",), None
+    data = tomllib.loads(Path(line.line_file).read_text(encoding="utf-8"))
+    r = data.get("rules", {})
+    from settlecheck.config.project import RulesSpec
+
+    spec = from_dict(RulesSpec, r, line.line_file, "rules")
+    return tuple(spec.sets), spec.overrides
+
+
+def monitor_spec_of(line: MonitoredLine) -> dyn.MonitorSpec:
+    """The ``[monitor]`` table of the line file (defaults without one)."""
+    if line.line_file is None:
+        return dyn.MonitorSpec()
+    data = tomllib.loads(Path(line.line_file).read_text(encoding="utf-8"))
+    return from_dict(dyn.MonitorSpec, data.get("monitor", {}), line.line_file, "monitor")
+
+
+class _Groups:
+    """Unit responses of (window type, train, speed) groups: computed through the task runner and cached."""
+
+    def __init__(self, setup, cache, scratch, jobs, scheduler, progress, stats):
+        self.setup, self.cache, self.scratch = setup, cache, scratch
+        self.jobs, self.scheduler, self.progress, self.stats = jobs, scheduler, progress, stats
+
+    def key(self, t: int, train: str, speed: float) -> str:
+        return task_key(dyn.group_inputs(self.setup, self.setup.type_names[t], train, speed))
+
+    def ensure(self, wanted: list[tuple[int, str, float]]) -> None:
+        """Compute the groups of ``wanted`` that are not in the cache (in parallel)."""
+        tasks = {}
+        for t, train, speed in wanted:
+            key = self.key(t, train, speed)
+            path = dyn.npz_path(self.cache, self.scratch, key)
+            if self.cache.get(key) is not None and path.exists():
+                continue
+            label = f"unit responses {self.setup.type_names[t]} {train} {to_kmh(speed):.0f} km/h"
+            name = self.setup.type_names[t]
+            tasks.setdefault(
+                key, Task(key, label, dyn.unit_response_task, (self.setup.rp, name, train, speed, str(path)))
+            )
+        if tasks:
+            run_tasks(
+                list(tasks.values()),
+                _NoReadCache(self.cache),
+                self.jobs,
+                self.scheduler,
+                self.progress,
+                stats=self.stats,
+            )
+
+    def get(self, t: int, train: str, speed: float) -> dyn.UnitResponses:
+        key = self.key(t, train, speed)
+        path = dyn.npz_path(self.cache, self.scratch, key)
+        return dyn.load_unit_responses(self.setup, self.setup.type_names[t], train, speed, path)
+
+
+class _NoReadCache:
+    """A cache view that never reports hits (``_Groups.ensure`` checked the npz files itself) but stores entries."""
+
+    def __init__(self, cache: ResultCache):
+        self._cache = cache
+        self.dir = cache.dir
+
+    def get(self, key):
+        return None
+
+    def put(self, key, value):
+        self._cache.put(key, value)
+
+
+def _window_settlements(setup: dyn.DynamicSetup, surveys: SurveyTable, ks: np.ndarray, n_sup: int) -> np.ndarray:
+    """(n_surveys, len(ks), 2, n_sup) window support settlements [m] of locations ``ks`` (left, right rail)."""
+    cols = setup.window_first[ks][:, None] + np.arange(n_sup)  # (m, n_sup)
+    rails = np.stack([surveys.left, surveys.right], axis=1)  # (n_surveys, 2, n_supports)
+    return np.transpose(rails[:, :, cols], (0, 2, 1, 3))
+
+
+def _screen_dynamic(setup, surveys, groups: _Groups, ctx) -> tuple[list[RuleValues], dict]:
+    """Screened utilisation of every rule, train and speed for every survey and location."""
+    n_s, n_k = surveys.n_surveys, len(setup.type_index)
+    track_type = setup.rp.project.track.track_type
+    limits: dict = {}
+    out = []
+    wanted = [(t, tr, v) for t in range(len(setup.type_names)) for tr in setup.trains for v in setup.speeds(tr)]
+    groups.ensure(wanted)
+    for train in setup.trains:
+        for speed in setup.speeds(train):
+            util: dict[str, np.ndarray] = {}
+            best = np.full((n_s, n_k), -np.inf)
+            rail = np.zeros((n_s, n_k), dtype=int)
+            for t, name in enumerate(setup.type_names):
+                ks = np.nonzero(setup.type_index == t)[0]
+                crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(speed, track_type)]
+                if not crit:
+                    continue
+                ur = groups.get(t, train, speed)
+                zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+                S = _window_settlements(setup, surveys, ks, setup.n_window_supports[t])
+                flat = S.reshape(-1, S.shape[-1])
+                for c in crit:
+                    limits[c.id] = (c.active.rule.title, c.limit_si, c.active.rule.unit)
+                    v = dyn.screen_values(c, ur, zone, flat).max(axis=0).reshape(n_s, len(ks), 2) / c.limit_si
+                    u = util.setdefault(c.id, np.full((n_s, n_k), np.nan))
+                    u[:, ks] = v.max(axis=2)
+                    better = v.max(axis=2) > best[:, ks]
+                    rail[:, ks] = np.where(better, v.argmax(axis=2), rail[:, ks])
+                    best[:, ks] = np.maximum(best[:, ks], v.max(axis=2))
+            out.append(RuleValues(train, speed, util, rail))
+    return out, limits
+
+
+def _verify(setup, surveys, j, dynamic, groups, ctx, cache, jobs, scheduler, progress, stats, margin):
+    """Full runs of the (location, train, speed) of survey ``j`` at or above ``margin``; replaces the values."""
+    line_ids = surveys.pier_ids
+    tasks, meta = {}, []
+    track_type = setup.rp.project.track.track_type
+    for d in dynamic:
+        u = d.max_utilisation()
+        if u is None:
+            continue
+        for k in np.nonzero(np.nan_to_num(u[j], nan=-1.0) >= margin)[0]:
+            t = setup.type_index[k]
+            name = setup.type_names[t]
+            r = int(d.rail[j, k])
+            s = (surveys.left if r == 0 else surveys.right)[j, setup.supports(k)]
+            crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(d.speed, track_type)]
+            key = task_key(dyn.verification_inputs(setup, name, d.train, d.speed, s, crit))
+            label = f"verify {line_ids[k]} {d.train} {to_kmh(d.speed):.0f} km/h"
+            tasks.setdefault(key, Task(key, label, dyn.verification_task, (setup.rp, name, d.train, d.speed, s, crit)))
+            meta.append((d, k, r, crit, key))
+    done = run_tasks(list(tasks.values()), cache, jobs, scheduler, progress, stats=stats) if tasks else {}
+    cases = []
+    for d, k, r, crit, key in meta:
+        vals = done[key]["values"]
+        for c in crit:
+            full = max(vals[c.id])
+            screened = float(d.utilisation[c.id][j, k]) * c.limit_si
+            cases.append(
+                VerifiedCase(line_ids[k], d.train, d.speed, ("left", "right")[r], c.id, c.limit_si, screened, full)
+            )
+            d.utilisation[c.id][j, k] = full / c.limit_si
+    return tuple(cases)
+
+
+def _restrictions(
+    setup, surveys, j, dynamic, static_fail, chainages, groups, ctx, cache, jobs, scheduler, progress, stats
+):
+    """Speed restrictions of the locations failing a dynamic rule at a train's operating speed (survey ``j``)."""
+    m = setup.monitor
+    track_type = setup.rp.project.track.track_type
+    chain = surveys.pier_ids
+    out = []
+    for train in setup.trains:
+        v_op = max(setup.speeds(train))
+        d_op = next(d for d in dynamic if d.train == train and d.speed == v_op)
+        u_op = d_op.max_utilisation()
+        if u_op is None:
+            continue
+        for k in np.nonzero(np.nan_to_num(u_op[j], nan=0.0) > 1.0)[0]:
+            failing = tuple(rid for rid, u in d_op.utilisation.items() if np.isfinite(u[j, k]) and u[j, k] > 1.0)
+            t = setup.type_index[k]
+            name = setup.type_names[t]
+            zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+            rails = np.stack([surveys.left[j, setup.supports(k)], surveys.right[j, setup.supports(k)]])
+            ch = float(chainages[k])
+            if static_fail[k]:
+                out.append(SpeedRestriction(chain[k], ch, train, v_op, failing, "static", None, None, False, 0))
+                continue
+            found, steps = None, 0
+            v = v_op - m.restriction_step
+            while v >= m.restriction_min - 1e-9:
+                steps += 1
+                crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(v, track_type)]
+                groups.ensure([(t, train, v)])
+                ur = groups.get(t, train, v)
+                u = max((float(np.max(dyn.screen_values(c, ur, zone, rails))) / c.limit_si for c in crit), default=0.0)
+                if u <= 1.0:
+                    r = int(np.argmax([max(np.max(dyn.screen_values(c, ur, zone, rails[i : i + 1])) / c.limit_si
+                                           for c in crit) for i in range(2)])) if crit else 0  # fmt: skip
+                    key = task_key(dyn.verification_inputs(setup, name, train, v, rails[r], crit))
+                    task = Task(key, f"verify {chain[k]} {train} {to_kmh(v):.0f} km/h", dyn.verification_task,
+                                (setup.rp, name, train, v, rails[r], crit))  # fmt: skip
+                    vals = run_tasks([task], cache, jobs, scheduler, progress, stats=stats)[key]["values"]
+                    uf = max((max(vals[c.id]) / c.limit_si for c in crit), default=0.0)
+                    if uf <= 1.0:
+                        found = (v, uf)
+                        break
+                v -= m.restriction_step
+            if found is None:
+                out.append(SpeedRestriction(chain[k], ch, train, v_op, failing, "none", None, None, False, steps))
+            else:
+                out.append(
+                    SpeedRestriction(chain[k], ch, train, v_op, failing, "restricted", found[0], found[1], True, steps)
+                )
+    return tuple(out)
+
+
+def run_monitoring(
+    line_path: str | Path,
+    surveys_path: str | Path | None = None,
+    *,
+    survey: str | None = None,
+    jobs: int | None = None,
+    scheduler=None,
+    use_cache: bool = True,
+    progress: bool | None = None,
+    dynamic: bool = True,
+) -> MonitoringResult:
+    """Run the monitoring of a line (see the module docstring).
+
+    Parameters
+    ----------
+    line_path : str or Path
+        The line file (TOML; its ``[line] surveys_csv`` names the survey table unless ``surveys_path`` is given).
+    surveys_path : str or Path, optional
+        The survey table.
+    survey : str, optional
+        Gate survey: label or date (default: the latest).
+    jobs : int, optional
+        Worker processes (default ``[compute] jobs``; 0 = all cores, 1 = this process).
+    scheduler : str or dask.distributed.Client, optional
+        Dask scheduler for the unit-response groups and the verification runs.
+    use_cache : bool
+        Read and write the result cache (``[compute] cache_dir``, relative to the line file).
+    dynamic : bool
+        Run the dynamic screening when the line file has a ``[[fleet]]``.
+
+    Raises
+    ------
+    InputError
+        For any problem with the files or arguments.
+    """
+    t_start = time.perf_counter()
+    line = load_line(line_path)
+    sp = surveys_path_of(line, surveys_path)
+    surveys = load_surveys(sp, line)
+    j = gate_index(surveys, survey)
+    mon = monitor_spec_of(line)
+    sets, overrides = _static_rules_of(line)
+    static = screen_line(
+        line, surveys, rule_sets=sets, overrides=overrides, window_spans=mon.window_spans, margin=mon.verify_margin
+    )
+    static_u = static.surveys[j].max_utilisation
+    static_fail = static_u > 1.0
+    inputs = {
+        "line": file_sha256(line.line_file or line.file),
+        "piers": file_sha256(line.file),
+        "surveys": file_sha256(sp),
+    }
+    seeds = {"forecast_bootstrap": 20260101}
+    stats: dict = {}
+    setup = dyn.load_dynamic(line, location_windows(line, mon.window_spans)) if dynamic else None
+    dyn_values: list[RuleValues] = []
+    limits: dict = {}
+    verification: tuple = ()
+    restrictions: tuple = ()
+    t_screen = 0.0
+    if setup is not None:
+        irr = setup.rp.project.track.irregularity
+        seeds |= {"irregularity_seed": irr.seed, "realizations": irr.realizations if setup.rp.spectrum else 0}
+        c = setup.rp.project.compute
+        jobs = c.jobs if jobs is None else jobs
+        cdir = None if not use_cache else Path(c.cache_dir)
+        if cdir is not None and not cdir.is_absolute():
+            cdir = Path(line.line_file).parent / cdir
+        cache = ResultCache(cdir)
+        scratch = Path(tempfile.mkdtemp(prefix="settlecheck-monitor-"))
+        ctx = context_for(setup.rp)
+        WORKER_CONTEXTS.put(ctx)
+        groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats)
+        t0 = time.perf_counter()
+        dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
+        t_screen = time.perf_counter() - t0
+        if mon.verify:
+            verification = _verify(
+                setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats, mon.verify_margin
+            )
+        restrictions = _restrictions(
+            setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler, progress,
+            stats,
+        )  # fmt: skip
+    verdicts = _verdicts(line, static, j, dyn_values)
+    execution = {
+        "elapsed_s": round(time.perf_counter() - t_start, 3),
+        "dynamic_screening_s": round(t_screen, 3),
+        "tasks": stats.get("tasks", 0),
+        "from_cache": stats.get("from_cache", 0),
+    }
+    return MonitoringResult(
+        line, surveys, static, j, tuple(dyn_values), limits, verification, restrictions, verdicts, inputs, seeds,
+        execution,
+    )  # fmt: skip
+
+
+def _verdicts(line, static: LineScreening, j: int, dynamic: list[RuleValues]) -> tuple[LocationVerdict, ...]:
+    s = static.surveys[j]
+    out = []
+    dyn_u = np.max(np.stack([d.max_utilisation()[j] for d in dynamic if d.utilisation]), axis=0) if dynamic else None
+    for k, pid in enumerate(line.ids):
+        fails = [f"{rid} (static, utilisation {u[k]:.2f})" for rid, u in s.utilisation.items() if u[k] > 1.0]
+        for d in dynamic:
+            for rid, u in d.utilisation.items():
+                if np.isfinite(u[j, k]) and u[j, k] > 1.0:
+                    fails.append(f"{rid} ({d.train} {to_kmh(d.speed):g} km/h, utilisation {u[j, k]:.2f})")
+        out.append(
+            LocationVerdict(
+                pid,
+                float(line.chainages[k]),
+                float(s.max_utilisation[k]),
+                None if dyn_u is None else float(dyn_u[k]),
+                tuple(fails),
+            )
+        )
+    return tuple(out)
