@@ -29,6 +29,8 @@ _API = {
     "write_results": "settlecheck.api",
     "write_report": "settlecheck.api",
     "check": "settlecheck.api",
+    "run_monitoring": "settlecheck.api",
+    "write_monitoring": "settlecheck.api",
     "ReportFiles": "settlecheck.report.files",
     "StudyResult": "settlecheck.results",
     "GoverningCase": "settlecheck.results",

@@ -276,3 +276,59 @@ def check(project_or_study: ResolvedProject | StudyResult | str | Path, **study_
     rp = _project_of(project_or_study)
     require_check_inputs(rp)
     return run_study(rp, **study_options).design_check
+
+
+def run_monitoring(
+    line: str | Path,
+    surveys: str | Path | None = None,
+    *,
+    survey: str | None = None,
+    jobs: int | None = None,
+    scheduler=None,
+    use_cache: bool = True,
+    progress: bool | None = False,
+):
+    """Monitoring of a line: static and dynamic screening of every survey, full-run verification of the locations
+    near a limit in the gate survey, speed restrictions and the gate verdict (docs/monitoring.md).
+
+    Parameters
+    ----------
+    line : str or Path
+        The line file (TOML).
+    surveys : str or Path, optional
+        The survey table (default: ``[line] surveys_csv``).
+    survey : str, optional
+        Gate survey, by label or date (default: the latest).
+    jobs : int, optional
+        Worker processes (default ``[compute] jobs``; 0 = all cores, 1 = this process).
+    scheduler : str or dask.distributed.Client, optional
+        Dask scheduler for the unit-response groups and the verification runs.
+    use_cache : bool
+        Read and write the result cache (``[compute] cache_dir`` relative to the line file).
+    progress : bool or None
+        Progress on stderr (None: on a terminal).
+
+    Returns
+    -------
+    MonitoringResult
+        SI values; ``.passed``, ``.failing``, ``.to_json()`` (the results.json of ``settlecheck monitor``).
+
+    Raises
+    ------
+    InputError
+        For any problem with the files or arguments (naming file, line or key and value).
+    """
+    from settlecheck.monitoring.run import run_monitoring as _run
+
+    if jobs is not None and jobs < 0:
+        raise InputError(ARGUMENTS, "jobs", f"value {jobs} out of range; allowed: >= 0")
+    return _run(line, surveys, survey=survey, jobs=jobs, scheduler=scheduler, use_cache=use_cache, progress=progress)
+
+
+def write_monitoring(result, outdir: str | Path, *, pdf: bool = True, junit: str | Path | None = None):
+    """Write results.json, monitor.html (and monitor.pdf with ``pdf``) of a :func:`run_monitoring` result into
+    ``outdir``, and the JUnit XML (one test case per location) to ``junit`` when given; returns the paths
+    (:class:`~settlecheck.report.monitor.MonitorFiles`)."""
+    from settlecheck.report.monitor import write_monitor_outputs
+
+    return write_monitor_outputs(result, outdir, pdf=pdf, junit=junit)

@@ -492,3 +492,58 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
         click.echo(f"not evaluated (need the spatial model or a static ZK analysis): {', '.join(dc['not_evaluated'])}")
     click.echo("RESULT: " + ("PASS" if verdict.passed else "FAIL"))
     sys.exit(EXIT_PASS if verdict.passed else EXIT_RULE_FAILS)
+
+
+@main.command()
+@click.argument("line", type=click.Path())
+@click.option(
+    "--surveys", "surveys_path", type=click.Path(), default=None, help="survey table (default: [line] surveys_csv)"
+)
+@click.option("--survey", default=None, help="gate survey, by label or date (default: the latest)")
+@click.option("-o", "--out", "outdir", type=click.Path(), default="out", show_default=True)
+@click.option(
+    "--junit", "junit_path", type=click.Path(), default=None, help="write JUnit XML here (one case per location)"
+)
+@click.option("--pdf/--no-pdf", default=True, show_default=True, help="write monitor.pdf beside monitor.html")
+@click.option("--jobs", type=int, default=None, help="worker processes (default: [compute] jobs, 0 = all cores)")
+@click.option("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786")
+@click.option("--no-cache", is_flag=True, help="recompute everything, do not read or write the cache")
+def monitor(line, surveys_path, survey, outdir, junit_path, pdf, jobs, scheduler, no_cache):
+    """Monitoring gate of a line: static and dynamic screening of every survey, verification, forecasts and speed
+    restrictions -> results.json, monitor.html/.pdf; exit 0 if every location passes in the gate survey, 1 if one
+    fails, 2 for bad input, 130 interrupted (finished runs stay in the cache)."""
+    from settlecheck import api
+    from settlecheck.errors import EXIT_PASS, EXIT_RULE_FAILS
+    from settlecheck.report.outputs import check_output_paths
+
+    check_output_paths(outdir, files={"--junit": junit_path})
+    result = api.run_monitoring(
+        line, surveys_path, survey=survey, jobs=jobs, scheduler=scheduler, use_cache=not no_cache, progress=None
+    )
+    written = api.write_monitoring(result, outdir, pdf=pdf, junit=junit_path)
+    js = result.to_json()
+    click.echo(f"{js['line']}{' (SYNTHETIC data)' if js['synthetic'] and 'SYNTHETIC' not in js['line'] else ''}")
+    click.echo(f"gate survey {js['gate_survey']}: {len(result.verdicts)} locations, {len(result.failing)} failing")
+    err = js["screening_error"]
+    if err["max_abs_relative_error"] is not None:
+        click.echo(
+            f"dynamic screening verified by full runs at {err['verified_cases']} case(s): largest relative error "
+            f"{err['max_abs_relative_error']:.2e}"
+        )
+    for v in result.failing[:50]:
+        click.echo(f"FAIL {v.pier} @ {v.chainage:.1f} m: {'; '.join(v.failures)}")
+    if len(result.failing) > 50:
+        click.echo(f"... and {len(result.failing) - 50} more (results.json)")
+    for r in js["speed_restrictions"]:
+        what = {"restricted": f"restrict to {r['restricted_speed_kmh']:g} km/h", "static": "static limit: repair"}
+        click.echo(
+            f"speed restriction {r['pier']} {r['train']} (operating {r['operating_speed_kmh']:g} km/h): "
+            + what.get(r["status"], "no speed >= the search minimum passes")
+        )
+    for p in (written.results, written.html, written.pdf, written.junit):
+        if p is not None:
+            click.echo(f"wrote {p}")
+    if written.pdf_note:
+        click.echo(written.pdf_note, err=True)
+    click.echo("RESULT: " + ("PASS" if result.passed else "FAIL"))
+    sys.exit(EXIT_PASS if result.passed else EXIT_RULE_FAILS)

@@ -22,7 +22,9 @@ the largest over the applicable dynamic rules, trains, speeds, realizations and 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import shutil
 import tempfile
 import time
 import tomllib
@@ -33,7 +35,7 @@ import numpy as np
 
 from settlecheck import MODEL_VERSION, __version__
 from settlecheck.analysis.cache import ResultCache, task_key
-from settlecheck.analysis.execution import Task, run_tasks
+from settlecheck.analysis.execution import Task, run_tasks, scheduler_session
 from settlecheck.analysis.sweep import WORKER_CONTEXTS, context_for
 from settlecheck.config._schema import from_dict
 from settlecheck.errors import InputError
@@ -559,18 +561,24 @@ def run_monitoring(
         scratch = Path(tempfile.mkdtemp(prefix="settlecheck-monitor-"))
         ctx = context_for(setup.rp)
         WORKER_CONTEXTS.put(ctx)
-        groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats)
-        t0 = time.perf_counter()
-        dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
-        t_screen = time.perf_counter() - t0
-        if mon.verify:
-            verification = _verify(
-                setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats, mon.verify_margin
-            )
-        restrictions = _restrictions(
-            setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler, progress,
-            stats,
-        )  # fmt: skip
+        address = scheduler if scheduler is None or isinstance(scheduler, str) else None
+        with contextlib.ExitStack() as stack:
+            if address is not None or (scheduler is None and c.scheduler is not None):
+                scheduler = stack.enter_context(scheduler_session(setup.rp, address))
+            groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats)
+            t0 = time.perf_counter()
+            dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
+            t_screen = time.perf_counter() - t0
+            if mon.verify:
+                verification = _verify(
+                    setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats,
+                    mon.verify_margin,
+                )  # fmt: skip
+            restrictions = _restrictions(
+                setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler,
+                progress, stats,
+            )  # fmt: skip
+        shutil.rmtree(scratch, ignore_errors=True)
     verdicts = _verdicts(line, static, j, dyn_values)
     execution = {
         "elapsed_s": round(time.perf_counter() - t_start, 3),
