@@ -145,6 +145,38 @@ synthetic = true
 gap_m = {GAP_M}
 track_type = "ballastless"
 piers_csv = "piers.csv"
+surveys_csv = "surveys.csv"
+
+# Dynamic screening (`settlecheck monitor`): the fleet, irregularity, rules and numerics of a project file.
+[[fleet]]
+train = "crh380a"
+label = "CRH380A"
+cars = 8
+speeds_kmh = [300, 350]
+
+[[fleet]]
+train = "crh2c"
+label = "CRH2C"
+cars = 8
+speeds_kmh = [250, 300]
+
+[track.irregularity]
+spectrum = "tbt3352_vertical"
+realizations = 1
+
+[rules]
+sets = ["tb10621-2014"]
+
+[analysis]
+run_in_m = 60.0
+
+[monitor]
+# girders each side of a pier in its window; screened utilisation from which a location is verified by full runs
+window_spans = 2
+verify_margin = 0.8
+# speed-restriction search: down from the operating speed in these steps, not below the minimum
+restriction_step_kmh = 10.0
+restriction_min_kmh = 80.0
 """
     (out / "line.toml").write_text(toml, encoding="utf-8")
 

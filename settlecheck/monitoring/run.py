@@ -315,18 +315,26 @@ class _Groups:
     def __init__(self, setup, cache, scratch, jobs, scheduler, progress, stats):
         self.setup, self.cache, self.scratch = setup, cache, scratch
         self.jobs, self.scheduler, self.progress, self.stats = jobs, scheduler, progress, stats
+        self.known: set[str] = set()
 
     def key(self, t: int, train: str, speed: float) -> str:
         return task_key(dyn.group_inputs(self.setup, self.setup.type_names[t], train, speed))
 
     def ensure(self, wanted: list[tuple[int, str, float]]) -> None:
         """Compute the groups of ``wanted`` that are not in the cache (in parallel)."""
-        tasks = {}
+        tasks, seen = {}, set()
         for t, train, speed in wanted:
             key = self.key(t, train, speed)
+            if key in seen or key in self.known:
+                continue
+            seen.add(key)
+            self.stats["groups"] = self.stats.get("groups", 0) + 1
             path = dyn.npz_path(self.cache, self.scratch, key)
             if self.cache.get(key) is not None and path.exists():
+                self.stats["groups_from_cache"] = self.stats.get("groups_from_cache", 0) + 1
+                self.known.add(key)
                 continue
+            self.known.add(key)
             label = f"unit responses {self.setup.type_names[t]} {train} {to_kmh(speed):.0f} km/h"
             name = self.setup.type_names[t]
             tasks.setdefault(
@@ -585,6 +593,8 @@ def run_monitoring(
         "dynamic_screening_s": round(t_screen, 3),
         "tasks": stats.get("tasks", 0),
         "from_cache": stats.get("from_cache", 0),
+        "groups": stats.get("groups", 0),
+        "groups_from_cache": stats.get("groups_from_cache", 0),
     }
     return MonitoringResult(
         line, surveys, static, j, tuple(dyn_values), limits, verification, restrictions, verdicts, inputs, seeds,
