@@ -78,6 +78,9 @@ class MonitorSpec:
         "verify_margin", gt=0, le=1, default=0.8, doc="screened utilisation from which a location is verified"
     )
     verify: bool = spec("verify", default=True, doc="verify the locations near or above a limit by full runs")
+    verify_worst: int = spec(
+        "verify_worst", ge=0, le=100, default=3, doc="locations with the largest screened utilisation also verified"
+    )
     restriction_step: float = spec(
         "restriction_step_kmh", unit=KMH, gt=0, le=100, default=10 * KMH, doc="step of the speed-restriction search"
     )
@@ -210,9 +213,12 @@ def location_zone(lc: LineContext, pier_position: int) -> tuple[float, float]:
 
 def criteria_of(setup: DynamicSetup, ctx: StudyContext, type_name: str) -> list[Criterion]:
     """The dynamic rules of the line file's rule sets (no companions) for the window type ``type_name``."""
-    registry = reg.RuleRegistry.discover()
-    active = active_rules(registry, setup.rp)
-    return criteria_for_line(registry, active, ctx.lines[type_name].modes.frequencies, companions=False)
+    lc = ctx.lines[type_name]
+    if "criteria" not in lc._cache:
+        registry = reg.RuleRegistry.discover()
+        active = active_rules(registry, setup.rp)
+        lc._cache["criteria"] = criteria_for_line(registry, active, lc.modes.frequencies, companions=False)
+    return lc._cache["criteria"]
 
 
 # --- profiles and runs --------------------------------------------------------------------------------------------

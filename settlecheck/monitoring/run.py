@@ -411,36 +411,53 @@ def _screen_dynamic(setup, surveys, groups: _Groups, ctx) -> tuple[list[RuleValu
     return out, limits
 
 
-def _verify(setup, surveys, j, dynamic, groups, ctx, cache, jobs, scheduler, progress, stats, margin):
-    """Full runs of the (location, train, speed) of survey ``j`` at or above ``margin``; replaces the values."""
+def _to_verify(dynamic, j: int, margin: float, worst: int) -> list[tuple[int, int]]:
+    """(index into ``dynamic``, location) pairs of survey ``j`` to verify: every one at or above ``margin``, and the
+    governing (train, speed) of the ``worst`` locations with the largest screened utilisation."""
+    u = np.stack([np.nan_to_num(d.max_utilisation()[j], nan=-1.0) for d in dynamic])  # (n_d, n_loc)
+    pairs = {(int(i), int(k)) for i, k in zip(*np.nonzero(u >= margin))}
+    for k in np.argsort(-u.max(axis=0), kind="stable")[:worst]:
+        pairs.add((int(np.argmax(u[:, k])), int(k)))
+    return sorted(pairs, key=lambda p: (p[1], p[0]))
+
+
+def _verify(setup, surveys, j, dynamic, groups, ctx, cache, jobs, scheduler, progress, stats, margin, worst=0):
+    """Full runs of the (location, train, speed) of survey ``j`` chosen by :func:`_to_verify`; replaces the values."""
     line_ids = surveys.pier_ids
     tasks, meta = {}, []
     track_type = setup.rp.project.track.track_type
-    for d in dynamic:
-        u = d.max_utilisation()
-        if u is None:
-            continue
-        for k in np.nonzero(np.nan_to_num(u[j], nan=-1.0) >= margin)[0]:
-            t = setup.type_index[k]
-            name = setup.type_names[t]
-            r = int(d.rail[j, k])
-            s = (surveys.left if r == 0 else surveys.right)[j, setup.supports(k)]
-            crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(d.speed, track_type)]
+    dynamic_with = [d for d in dynamic if d.utilisation]
+    for i, k in _to_verify(dynamic_with, j, margin, worst) if dynamic_with else []:
+        d = dynamic_with[i]
+        t = setup.type_index[k]
+        name = setup.type_names[t]
+        crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(d.speed, track_type)]
+        rails = []
+        for r, table in enumerate((surveys.left, surveys.right)):
+            s = table[j, setup.supports(k)]
             key = task_key(dyn.verification_inputs(setup, name, d.train, d.speed, s, crit))
-            label = f"verify {line_ids[k]} {d.train} {to_kmh(d.speed):.0f} km/h"
+            label = f"verify {line_ids[k]} {d.train} {to_kmh(d.speed):.0f} km/h {('left', 'right')[r]} rail"
             tasks.setdefault(key, Task(key, label, dyn.verification_task, (setup.rp, name, d.train, d.speed, s, crit)))
-            meta.append((d, k, r, crit, key))
+            rails.append((r, s, key))
+        meta.append((d, t, k, crit, rails))
     done = run_tasks(list(tasks.values()), cache, jobs, scheduler, progress, stats=stats) if tasks else {}
     cases = []
-    for d, k, r, crit, key in meta:
-        vals = done[key]["values"]
+    for d, t, k, crit, rails in meta:
+        name = setup.type_names[t]
+        ur = groups.get(t, d.train, d.speed)
+        zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+        worst = {c.id: -np.inf for c in crit}
+        for r, s, key in rails:
+            vals = done[key]["values"]
+            for c in crit:
+                full = max(vals[c.id])
+                screened = float(np.max(dyn.screen_values(c, ur, zone, s[None, :])))
+                cases.append(
+                    VerifiedCase(line_ids[k], d.train, d.speed, ("left", "right")[r], c.id, c.limit_si, screened, full)
+                )
+                worst[c.id] = max(worst[c.id], full)
         for c in crit:
-            full = max(vals[c.id])
-            screened = float(d.utilisation[c.id][j, k]) * c.limit_si
-            cases.append(
-                VerifiedCase(line_ids[k], d.train, d.speed, ("left", "right")[r], c.id, c.limit_si, screened, full)
-            )
-            d.utilisation[c.id][j, k] = full / c.limit_si
+            d.utilisation[c.id][j, k] = worst[c.id] / c.limit_si
     return tuple(cases)
 
 
@@ -477,13 +494,16 @@ def _restrictions(
                 ur = groups.get(t, train, v)
                 u = max((float(np.max(dyn.screen_values(c, ur, zone, rails))) / c.limit_si for c in crit), default=0.0)
                 if u <= 1.0:
-                    r = int(np.argmax([max(np.max(dyn.screen_values(c, ur, zone, rails[i : i + 1])) / c.limit_si
-                                           for c in crit) for i in range(2)])) if crit else 0  # fmt: skip
-                    key = task_key(dyn.verification_inputs(setup, name, train, v, rails[r], crit))
-                    task = Task(key, f"verify {chain[k]} {train} {to_kmh(v):.0f} km/h", dyn.verification_task,
-                                (setup.rp, name, train, v, rails[r], crit))  # fmt: skip
-                    vals = run_tasks([task], cache, jobs, scheduler, progress, stats=stats)[key]["values"]
-                    uf = max((max(vals[c.id]) / c.limit_si for c in crit), default=0.0)
+                    label = f"verify {chain[k]} {train} {to_kmh(v):.0f} km/h"
+                    ts = [
+                        Task(key, label, dyn.verification_task, (setup.rp, name, train, v, rails[r], crit))
+                        for r in range(2)
+                        for key in [task_key(dyn.verification_inputs(setup, name, train, v, rails[r], crit))]
+                    ]
+                    done = run_tasks(
+                        list({x.key: x for x in ts}.values()), cache, jobs, scheduler, progress, stats=stats
+                    )
+                    uf = max((max(done[x.key]["values"][c.id]) / c.limit_si for x in ts for c in crit), default=0.0)
                     if uf <= 1.0:
                         found = (v, uf)
                         break
@@ -580,7 +600,7 @@ def run_monitoring(
             if mon.verify:
                 verification = _verify(
                     setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats,
-                    mon.verify_margin,
+                    mon.verify_margin, mon.verify_worst,
                 )  # fmt: skip
             restrictions = _restrictions(
                 setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler,

@@ -1,0 +1,202 @@
+"""Dynamic screening of a monitored line: superposition against full runs, the CLI gate, speed restrictions.
+
+A trimmed line (7 supports, the last span 24 m: six window types; a 3-car train at one speed, one irregularity
+realization) keeps the runs short; the window types of the sample line are of the same kind.
+"""
+
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from settlecheck.analysis.sweep import context_for
+from settlecheck.cli import main
+from settlecheck.monitoring import dynamic as dyn
+from settlecheck.monitoring.lines import load_line
+from settlecheck.monitoring.run import run_monitoring
+from settlecheck.monitoring.screening import location_windows
+from settlecheck.monitoring.surveys import load_surveys
+
+N_SPANS = 6
+SHORT = 5  # the last span is a 24 m girder
+SETTLED = "P003"
+LINE = """[line]
+name = "trimmed test line (SYNTHETIC data)"
+synthetic = true
+piers_csv = "piers.csv"
+surveys_csv = "surveys.csv"
+
+[[fleet]]
+train = "crh380a"
+label = "CRH380A"
+cars = 3
+speeds_kmh = [350]
+
+[track.irregularity]
+spectrum = "tbt3352_vertical"
+realizations = 1
+
+[rules]
+sets = ["tb10621-2014"]
+{overrides}
+[analysis]
+run_in_m = 60.0
+
+[monitor]
+verify_margin = {margin}
+restriction_step_kmh = 25.0
+restriction_min_kmh = {restriction_min}
+verify_worst = {verify_worst}
+"""
+
+
+def write_line(d, overrides="", margin=0.8, settled_mm=24.0, restriction_min=250.0, verify_worst=3):
+    """A trimmed line with three surveys: a ``settled_mm`` settlement of P003 (24 mm: a static failure), small
+    ones elsewhere."""
+    d.mkdir(parents=True, exist_ok=True)
+    rows = ["pier_id,chainage_m,span_back,span_ahead"]
+    ch, ids = 2000.0, []
+    for i in range(N_SPANS + 1):
+        pid = f"A{i:03d}" if i in (0, N_SPANS) else f"P{i:03d}"
+        ids.append(pid)
+        back = "" if i == 0 else ("pc_box_24m" if i - 1 == SHORT else "pc_box_32m")
+        ahead = "" if i == N_SPANS else ("pc_box_24m" if i == SHORT else "pc_box_32m")
+        rows.append(f"{pid},{ch:.3f},{back},{ahead}")
+        ch += 24.7 if i == SHORT else 32.7
+    (d / "piers.csv").write_text("\n".join(rows) + "\n")
+    srows = ["survey,pier_id,date,left_mm,right_mm"]
+    for lab, date, f in (("S0", "2024-01-01", 0.0), ("S1", "2024-07-01", 0.6), ("S2", "2025-01-01", 1.0)):
+        for k, pid in enumerate(ids):
+            s = f * (0.3 * (k % 3) + (settled_mm if pid == SETTLED else 0.0))
+            srows.append(f"{lab},{pid},{date},{s:.2f},{s + 0.4 * f:.2f}")
+    (d / "surveys.csv").write_text("\n".join(srows) + "\n")
+    text = LINE.format(overrides=overrides, margin=margin, restriction_min=restriction_min, verify_worst=verify_worst)
+    (d / "line.toml").write_text(text)
+    return d / "line.toml"
+
+
+@pytest.fixture(scope="module")
+def trimmed(tmp_path_factory):
+    return write_line(tmp_path_factory.mktemp("monitor"))
+
+
+@pytest.fixture(scope="module")
+def setup_and_responses(trimmed):
+    line = load_line(trimmed)
+    setup = dyn.load_dynamic(line, location_windows(line, 2))
+    ctx = context_for(setup.rp)
+    k = line.index(SETTLED)
+    t = int(setup.type_index[k])
+    name = setup.type_names[t]
+    ur = dyn.compute_unit_responses(setup.rp, name, "CRH380A", 350 / 3.6)
+    return line, setup, ctx, k, t, name, ur
+
+
+def test_uniform_settlement_of_a_window_is_a_rigid_shift(setup_and_responses):
+    """Beyond the window the track follows the outer supports: settling every support by s lowers the whole rail
+    by s (no kink at the window ends), a superposition invariant of the unit deformations."""
+    _line, setup, ctx, _k, t, name, _ur = setup_and_responses
+    u = dyn.unit_deformations(ctx.lines[name])
+    assert u.shape[1] == setup.n_window_supports[t]
+    np.testing.assert_allclose(u.sum(axis=1), 1.0, atol=1e-12)
+
+
+def test_vectorised_screening_equals_the_superposed_result(setup_and_responses):
+    """The matrix form of the screening and the index functions on r0 + sum s_j g_j give the same values."""
+    _line, setup, ctx, _k, t, name, ur = setup_and_responses
+    zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+    S = np.random.default_rng(1).uniform(0.0, 0.02, (6, setup.n_window_supports[t]))
+    for c in dyn.criteria_of(setup, ctx, name):
+        fast = dyn.screen_values(c, ur, zone, S)[0]
+        slow = [c.value(dyn.Superposed(ur.r0[0], ur.g, s), zone) for s in S]
+        np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=c.id)
+
+
+def test_screening_error_against_full_runs(setup_and_responses, trimmed):
+    """Screened values of measured-like profiles of three locations against full runs of the same window: the
+    relative error is below the study's verification tolerance (0.5 %, analysis.sweep.VERIFY_TOLERANCE)."""
+    line, setup, ctx, _k, _t, _name, _ur = setup_and_responses
+    surveys = load_surveys(trimmed.parent / "surveys.csv", line)
+    worst = 0.0
+    for pid in ("P002", SETTLED, "P004"):
+        k = line.index(pid)
+        t = int(setup.type_index[k])
+        name = setup.type_names[t]
+        ur = dyn.compute_unit_responses(setup.rp, name, "CRH380A", 350 / 3.6)
+        zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+        s = surveys.right[-1, setup.supports(k)]
+        crit = dyn.criteria_of(setup, ctx, name)
+        full = dyn.full_values(setup.rp, name, "CRH380A", 350 / 3.6, s, crit)["values"]
+        for c in crit:
+            screened = dyn.screen_values(c, ur, zone, s[None, :])[0, 0]
+            err = abs(screened - full[c.id][0]) / full[c.id][0]
+            worst = max(worst, err)
+            assert err < 0.005, (pid, c.id, screened, full[c.id][0])
+    assert worst > 0.0  # the comparison is not trivial: the contact is nonlinear
+
+
+def test_cli_monitor_gate_junit_results_and_resume(trimmed, tmp_path):
+    out = tmp_path / "out"
+    junit = tmp_path / "junit.xml"
+    args = ["monitor", str(trimmed), "--out", str(out), "--junit", str(junit), "--jobs", "1", "--no-pdf"]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 1, r.output  # P003 exceeds the static limits
+    assert f"FAIL {SETTLED}" in r.output
+    res = json.loads((out / "results.json").read_text())
+    assert res["kind"] == "monitoring" and res["synthetic"] and res["gate_survey"] == "S2"
+    assert set(res["input_sha256"]) == {"line", "piers", "surveys"}
+    assert res["seeds"]["realizations"] == 1 and "irregularity_seed" in res["seeds"]
+    failing = {v["pier"] for v in res["locations"] if v["status"] == "fail"}
+    assert SETTLED in failing
+    # every location has a dynamic utilisation, the settled one is verified by a full run
+    assert all(v["dynamic_utilisation"] is not None for v in res["locations"])
+    suite = ET.parse(junit).getroot()
+    assert int(suite.get("tests")) == N_SPANS + 1
+    assert int(suite.get("failures")) == len(failing)
+    failed_cases = {c.get("name").split()[0] for c in suite if c.find("failure") is not None}
+    assert failed_cases == failing
+    html = (out / "monitor.html").read_text()
+    assert "SYNTHETIC DATA" in html and "Worst locations" in html and "Speed restrictions" in html
+    # the gate survey by date, and a rerun reads every group from the cache
+    r2 = CliRunner().invoke(main, args[:-1] + ["--survey", "2024-07-01", "--no-pdf"])
+    assert r2.exit_code in (0, 1), r2.output
+    res2 = json.loads((out / "results.json").read_text())
+    assert res2["gate_survey"] == "S1"
+    assert res2["execution"]["groups"] == res2["execution"]["groups_from_cache"] == 6
+
+
+def test_cli_monitor_bad_input_exits_2(trimmed, tmp_path):
+    r = CliRunner().invoke(main, ["monitor", str(trimmed), "--survey", "1999-01-01", "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "--survey" in r.output
+    bad = write_line(tmp_path)
+    bad.write_text(bad.read_text().replace("speeds_kmh = [350]", "speeds_kmh = [900]"))
+    r = CliRunner().invoke(main, ["monitor", str(bad), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "fleet[0].speeds_kmh" in r.output, r.output
+    bad.write_text(bad.read_text().replace("[track.irregularity]", '[track]\nrail = "chn60"\n[track.irregularity]'))
+    r = CliRunner().invoke(main, ["monitor", str(bad), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2, r.output
+
+
+def test_speed_restriction_of_a_dynamic_failure(tmp_path):
+    """With the car-body acceleration limit just below the settled location's value at 350 km/h (and its settlement
+    within the static limits), the location fails dynamically and gets the highest speed of the 25 km/h search
+    (down to 300 km/h) at which every dynamic rule holds, confirmed by full runs of both rails."""
+    d = tmp_path / "a"
+    first = run_monitoring(write_line(d, settled_mm=4.5, verify_worst=0, margin=1.0), jobs=1)
+    k = first.line.index(SETTLED)
+    assert first.verdicts[k].status == "pass"
+    cb = first.dynamic[0].utilisation["CN.TB10621.CB_AZ"][-1]
+    value = cb[k] * 0.13  # in g (the rule's unit)
+    override = f"[rules.overrides]\n'CN.TB10621.CB_AZ' = {0.98 * value:.6f}\n"
+    line = write_line(d, overrides=override, settled_mm=4.5, restriction_min=300.0, verify_worst=0, margin=1.0)
+    res = run_monitoring(line, jobs=1)
+    assert res.verdicts[k].status == "fail"
+    row = next(r for r in res.restrictions if r.pier == SETTLED)
+    assert row.failing_rules == ("CN.TB10621.CB_AZ",)
+    assert {r.pier for r in res.restrictions} == {res.line.ids[i] for i in np.nonzero(cb > 0.98 * cb[k])[0]}
+    assert row.status == "restricted" and row.verified  # 325 km/h on this seeded line
+    assert 300 / 3.6 - 1e-9 <= row.speed < row.operating_speed and row.utilisation <= 1.0
