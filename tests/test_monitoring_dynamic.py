@@ -200,3 +200,19 @@ def test_speed_restriction_of_a_dynamic_failure(tmp_path):
     assert {r.pier for r in res.restrictions} == {res.line.ids[i] for i in np.nonzero(cb > 0.98 * cb[k])[0]}
     assert row.status == "restricted" and row.verified  # 325 km/h on this seeded line
     assert 300 / 3.6 - 1e-9 <= row.speed < row.operating_speed and row.utilisation <= 1.0
+
+
+def test_dask_local_cluster_and_resume_from_its_cache(tmp_path):
+    """Groups and verification runs on a Dask cluster; a local rerun reads all of them from the cache and agrees."""
+    distributed = pytest.importorskip("dask.distributed")
+    line = write_line(tmp_path / "d")
+    with (
+        distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        remote = run_monitoring(line, scheduler=client, progress=False)
+    local = run_monitoring(line, jobs=1, progress=False)
+    assert local.execution["groups_from_cache"] == local.execution["groups"] == 6
+    assert local.execution["from_cache"] == local.execution["tasks"] > 0  # the verification runs too
+    a, b = remote.to_json(), local.to_json()
+    assert a["locations"] == b["locations"] and a["verification"] == b["verification"]
