@@ -216,3 +216,16 @@ def test_dask_local_cluster_and_resume_from_its_cache(tmp_path):
     assert local.execution["from_cache"] == local.execution["tasks"] > 0  # the verification runs too
     a, b = remote.to_json(), local.to_json()
     assert a["locations"] == b["locations"] and a["verification"] == b["verification"]
+
+
+def test_static_only_line_file(tmp_path):
+    """Without a [[fleet]] only the static screening runs; the gate and the outputs still work."""
+    line = write_line(tmp_path / "s")
+    line.write_text(line.read_text().split("[[fleet]]")[0])
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["monitor", str(line), "--out", str(out), "--no-pdf"])
+    assert r.exit_code == 1, r.output
+    res = json.loads((out / "results.json").read_text())
+    assert res["dynamic"]["utilisation"] is None and res["verification"] == [] and res["speed_restrictions"] == []
+    assert {v["pier"] for v in res["locations"] if v["status"] == "fail"} >= {SETTLED}
+    assert "No dynamic screening" in (out / "monitor.html").read_text()

@@ -176,9 +176,8 @@ class MonitoringResult:
     def dynamic_utilisation(self) -> np.ndarray | None:
         """(n_surveys, n_supports) screened dynamic utilisation, largest over trains, speeds and rules [-]
         (gate survey: verified values where verified)."""
-        if not self.dynamic:
-            return None
-        return np.max(np.stack([d.max_utilisation() for d in self.dynamic if d.utilisation]), axis=0)
+        with_rules = [d.max_utilisation() for d in self.dynamic if d.utilisation]
+        return np.max(np.stack(with_rules), axis=0) if with_rules else None
 
     @property
     def passed(self) -> bool:
@@ -591,6 +590,7 @@ def run_monitoring(
         WORKER_CONTEXTS.put(ctx)
         address = scheduler if scheduler is None or isinstance(scheduler, str) else None
         with contextlib.ExitStack() as stack:
+            stack.callback(shutil.rmtree, scratch, ignore_errors=True)
             if address is not None or (scheduler is None and c.scheduler is not None):
                 scheduler = stack.enter_context(scheduler_session(setup.rp, address))
             groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats)
@@ -606,7 +606,6 @@ def run_monitoring(
                 setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler,
                 progress, stats,
             )  # fmt: skip
-        shutil.rmtree(scratch, ignore_errors=True)
     verdicts = _verdicts(line, static, j, dyn_values)
     execution = {
         "elapsed_s": round(time.perf_counter() - t_start, 3),
@@ -625,7 +624,8 @@ def run_monitoring(
 def _verdicts(line, static: LineScreening, j: int, dynamic: list[RuleValues]) -> tuple[LocationVerdict, ...]:
     s = static.surveys[j]
     out = []
-    dyn_u = np.max(np.stack([d.max_utilisation()[j] for d in dynamic if d.utilisation]), axis=0) if dynamic else None
+    with_rules = [d.max_utilisation()[j] for d in dynamic if d.utilisation]
+    dyn_u = np.max(np.stack(with_rules), axis=0) if with_rules else None
     for k, pid in enumerate(line.ids):
         fails = [f"{rid} (static, utilisation {u[k]:.2f})" for rid, u in s.utilisation.items() if u[k] > 1.0]
         for d in dynamic:
