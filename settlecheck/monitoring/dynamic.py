@@ -487,12 +487,44 @@ def screen_values(c: Criterion, ur: UnitResponses, zone, settlements: np.ndarray
             out[i] = [c.value(Superposed(r0, ur.g, s), zone) for s in S]
         return out
     G = np.stack([_entries(c, g, zone, base=False)[0] for g in ur.g])  # (n_sup, K)
-    rows = max(1, CHUNK_ELEMENTS // max(G.shape[1], 1))
+    order = np.argsort(np.abs(S).sum(axis=1), kind="stable")  # similar rows together: tighter bounds per block
     for i, r0 in enumerate(ur.r0):
         f0, how = _entries(c, r0, zone, base=True)
-        for a in range(0, len(S), rows):
-            out[i, a : a + rows] = _reduce(f0[None, :] + S[a : a + rows] @ G, how)
+        for a in range(0, len(S), BOUND_ROWS):
+            idx = order[a : a + BOUND_ROWS]
+            block = S[idx]
+            keep = _candidates(f0, G, block, how)
+            fk, gk = f0[None, keep], G[:, keep]
+            rows = max(1, CHUNK_ELEMENTS // max(len(keep), 1))
+            for b in range(0, len(idx), rows):
+                out[i, idx[b : b + rows]] = _reduce(fk + block[b : b + rows] @ gk, how)
     return out
+
+
+BOUND_ROWS = 256
+"""Profiles that share one pruning bound in :func:`screen_values` [-]."""
+
+
+PRUNE_PROBE = 256
+"""Samples with the largest upper bound evaluated first to bound the maximum from below [-]."""
+
+
+def _candidates(f0: np.ndarray, G: np.ndarray, S: np.ndarray, how: str) -> np.ndarray:
+    """Indices of the samples that can hold the maximum of some row of ``f0 + S @ G`` (exact pruning).
+
+    Over the box of the rows' settlements, ub_k bounds |v_k| (or v_k) from above for every row. The largest values
+    at the ``PRUNE_PROBE`` samples of largest ub bound each row's maximum from below; the smallest of these, LB,
+    is exceeded by no sample with ub_k < LB, so only the samples with ub_k >= LB are kept.
+    """
+    if G.shape[1] <= PRUNE_PROBE:
+        return np.arange(G.shape[1])
+    lo, hi = S.min(axis=0)[:, None] * G, S.max(axis=0)[:, None] * G
+    up = f0 + np.maximum(lo, hi).sum(axis=0)
+    ub = np.maximum(np.abs(up), np.abs(f0 + np.minimum(lo, hi).sum(axis=0))) if how == "maxabs" else up
+    probe = np.argpartition(-ub, PRUNE_PROBE)[:PRUNE_PROBE]
+    v = f0[None, probe] + S @ G[:, probe]
+    lb = float(np.min(np.max(np.abs(v) if how == "maxabs" else v, axis=1)))
+    return np.nonzero(ub >= lb)[0]
 
 
 # --- verification by full runs ------------------------------------------------------------------------------------
