@@ -20,6 +20,7 @@ from settlecheck.monitoring.lines import load_line
 from settlecheck.monitoring.run import run_monitoring
 from settlecheck.monitoring.screening import location_windows
 from settlecheck.monitoring.surveys import load_surveys
+from settlecheck.report.monitor import render_monitor_html
 
 N_SPANS = 6
 SHORT = 5  # the last span is a 24 m girder
@@ -200,6 +201,8 @@ def test_speed_restriction_of_a_dynamic_failure(tmp_path):
     assert {r.pier for r in res.restrictions} == {res.line.ids[i] for i in np.nonzero(cb > 0.98 * cb[k])[0]}
     assert row.status == "restricted" and row.verified  # 325 km/h on this seeded line
     assert 300 / 3.6 - 1e-9 <= row.speed < row.operating_speed and row.utilisation <= 1.0
+    html = render_monitor_html(res)  # the restriction table of the report
+    assert f'<td class="l">{SETTLED}</td>' in html and "restricted" in html and ">325<" in html
 
 
 def test_dask_local_cluster_and_resume_from_its_cache(tmp_path):
