@@ -7,6 +7,11 @@ realization) keeps the runs short; the window types of the sample line are of th
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -232,3 +237,27 @@ def test_static_only_line_file(tmp_path):
     assert res["dynamic"]["utilisation"] is None and res["verification"] == [] and res["speed_restrictions"] == []
     assert {v["pier"] for v in res["locations"] if v["status"] == "fail"} >= {SETTLED}
     assert "No dynamic screening" in (out / "monitor.html").read_text()
+
+
+def test_killed_monitor_run_resumes_from_the_cache(tmp_path):
+    """A monitor run killed after some groups were stored resumes: the stored groups are not recomputed."""
+    line = write_line(tmp_path / "k")
+    cache = tmp_path / "k" / ".settlecheck-cache"
+    env = {**os.environ, "CI": "1"}
+    cmd = [sys.executable, "-m", "settlecheck", "monitor", str(line), "--out", str(tmp_path / "o"), "--jobs", "1"]
+    proc = subprocess.Popen(cmd + ["--no-pdf"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(cache.rglob("*.json"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    stored = {p.stem for p in cache.glob("??/*.json")}  # an .npz is stored once its cache entry is written
+    kept = {p: p.stat().st_mtime_ns for p in cache.rglob("*.npz") if p.stem in stored}
+    assert 2 <= len(kept) < 6, "the run was not interrupted mid-screening"
+    assert not list(cache.rglob("*.tmp*"))
+    done = subprocess.run(cmd + ["--no-pdf"], env=env, capture_output=True, text=True)
+    assert done.returncode == 1, done.stderr  # P003 fails the static limits
+    res = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert res["execution"]["groups"] == 6 and res["execution"]["groups_from_cache"] >= 2
+    for p, t in kept.items():
+        assert p.stat().st_mtime_ns == t  # stored groups were not recomputed
