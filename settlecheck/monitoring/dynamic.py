@@ -72,7 +72,7 @@ class MonitorSpec:
     """The ``[monitor]`` table of a line file."""
 
     window_spans: int = spec(
-        "window_spans", ge=1, le=4, default=DEFAULT_WINDOW_SPANS, doc="girders on each side of a pier in its window"
+        "window_spans", ge=1, le=6, default=DEFAULT_WINDOW_SPANS, doc="girders on each side of a pier in its window"
     )
     verify_margin: float = spec(
         "verify_margin", gt=0, le=1, default=0.8, doc="screened utilisation from which a location is verified"
