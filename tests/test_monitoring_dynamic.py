@@ -261,3 +261,17 @@ def test_killed_monitor_run_resumes_from_the_cache(tmp_path):
     assert res["execution"]["groups"] == 6 and res["execution"]["groups_from_cache"] >= 2
     for p, t in kept.items():
         assert p.stat().st_mtime_ns == t  # stored groups were not recomputed
+
+
+@pytest.mark.parametrize("how", ["max", "maxabs", "unloading"])
+def test_pruning_keeps_the_maximum_of_a_single_profile(how):
+    """With one profile the pruning bound equals the row itself up to rounding: the maximum is never cut."""
+    rng = np.random.default_rng(5)
+    for trial in range(20):
+        f0 = rng.normal(size=5000)
+        G = rng.normal(size=(5, 5000))
+        S = rng.uniform(0.0, 0.02, (1, 5))
+        keep = dyn._candidates(f0, G, S, how)
+        full = dyn._reduce(f0[None, :] + S @ G, how)
+        kept = dyn._reduce(f0[None, keep] + S @ G[:, keep], how)
+        assert kept[0] == pytest.approx(full[0], rel=1e-12), trial

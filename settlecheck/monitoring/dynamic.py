@@ -524,7 +524,9 @@ def _candidates(f0: np.ndarray, G: np.ndarray, S: np.ndarray, how: str) -> np.nd
     probe = np.argpartition(-ub, PRUNE_PROBE)[:PRUNE_PROBE]
     v = f0[None, probe] + S @ G[:, probe]
     lb = float(np.min(np.max(np.abs(v) if how == "maxabs" else v, axis=1)))
-    return np.nonzero(ub >= lb)[0]
+    # ub and v sum the same products in different orders: a sample whose bound is the row maximum itself (one row,
+    # or a box of zero width) may round a few ulp below it, so the cut keeps a relative slack of 1e-9
+    return np.nonzero(ub >= lb - 1e-9 * abs(lb))[0]
 
 
 # --- verification by full runs ------------------------------------------------------------------------------------
