@@ -295,7 +295,8 @@ class ValidityFlag:
         ``contact-loss`` (a wheel lost contact at the design settlement: fails), ``speed-above-validated``
         (above :data:`MAX_VALIDATED_SPEED`), ``design-from-full-runs`` (the superposition was outside its
         validity at the design settlement; full runs used instead), ``grid-outside-superposition`` (settlement
-        grid values of the plots where the superposed wheel forces leave the validity range).
+        grid values of the plots where the superposed wheel forces leave the validity range),
+        ``short-sperling-record`` (a Sperling rule's record, zone length / speed, is shorter than its segment).
     case : str
         Train, speed and line.
     detail : str

@@ -406,7 +406,7 @@ def assemble(
     irr = p.track.irregularity
     seeds = Seeds(irr.seed, tuple(sweep.realizations(rp)), rp.spectrum.id if rp.spectrum else None, tuple(irr.band))
     static = static_checks(rp, active, ctx)
-    validity = validity_flags(rp, groups)
+    validity = validity_flags(rp, groups) + short_record_flags(groups, active, ctx)
     check = design_check(rp, groups, active, governing, static, validity)
     mp = measuring_point_rows(characteristic, companion_characteristic, criteria)
     return StudyResult(
@@ -547,6 +547,34 @@ def validity_flags(rp, groups: list[GroupResult]) -> list[ValidityFlag]:
                     case,
                     f"{len(outside)} grid values from {to_mm(min(outside)):g} mm on lie outside the superposition's "
                     "validity (plotted as such; no threshold is taken from them)",
+                )
+            )
+    return out
+
+
+SPERLING_INDICES = ("sperling_vertical", "sperling_lateral")
+"""Indices evaluated on segments of ``segment_s`` seconds (:func:`settlecheck.analysis.indices.sperling_index`)."""
+
+
+def short_record_flags(groups: list[GroupResult], active: list[ActiveRule], ctx: StudyContext) -> list[ValidityFlag]:
+    """Sperling rules whose record (a car's passage of the evaluation zone, zone length / speed [s]) is shorter
+    than the rule's segment: the index is then taken on one segment of the record's length, and W depends on that
+    length (:func:`settlecheck.analysis.indices.sperling_index`)."""
+    out = []
+    rules = [a for a in active if a.kind == "dynamic" and a.rule.index in SPERLING_INDICES]
+    for gr in groups:
+        zone = evaluation_zone(ctx.lines[gr.line])
+        record = (zone[1] - zone[0]) / gr.speed
+        short = [a for a in rules if record < a.rule.segment_s]
+        if short:
+            ids = ", ".join(a.id for a in short)
+            seg = ", ".join(sorted({f"{a.rule.segment_s:g} s" for a in short}))
+            out.append(
+                ValidityFlag(
+                    "short-sperling-record",
+                    f"{gr.train} {speed_label(gr.speed)}, line {gr.line}",
+                    f"Sperling record {record:.2f} s (zone {zone[1] - zone[0]:.1f} m) is shorter than one "
+                    f"segment ({seg}) of {ids}: W is taken on one segment of the record's length and depends on it",
                 )
             )
     return out

@@ -103,7 +103,7 @@ def test_governing_figure_shows_the_lateral_channel(tmp_path):
     zone = evaluation_zone(study.context.lines["24 m"])
     expected = {
         "CN.TB10621.QP": ix.derailment_coefficient(res, zone),
-        "CN.GB5599_2019.H": ix.wheelset_lateral_force(res, zone) / 1e3,
+        "CN.GB5599_2019.H": ix.wheelset_lateral_force_ratio(res, zone),
         "CN.TB10621.CB_AY": ix.carbody_lateral_acceleration(res, zone, "bogie") / 9.81,
     }
     results = study.results
@@ -116,3 +116,95 @@ def test_governing_figure_shows_the_lateral_channel(tmp_path):
         h = governing_channel(_Study, case, res)
         assert h["peak_abs"] == pytest.approx(value, rel=1e-3), rid
     assert "lateral" in h["ylabel"]
+
+    # a ride-index rule: the channel of the worst W, its acceleration in m/s^2, no limit line on that axis
+    for rid, direction in (("CN.GB5599_2019.W_EXCELLENT", "vertical"), ("CN.GB5599_2019.W_LATERAL", "lateral")):
+        _Study.results = {**results, "governing": {**results["governing"], "rule_id": rid}}
+        h = governing_channel(_Study, case, res)
+        w = ix.sperling_index(res, zone, "bogie", 5.0, 0.5, "hann", direction)
+        assert h["ride_index"] == pytest.approx(w, rel=1e-12), rid
+        assert h["unit"] == "m/s²" and h["limit_signs"] == () and f"W = {w:.3f}" in h["title"]
+
+
+def test_wheelset_lateral_force_rule_uses_the_axle_load_limit(tmp_path):
+    """GB/T 5599-2019: H <= 15 + P0/3 kN with P0 the static axle load; CRH380A P0 = 2 x 65.00 kN = 130.0 kN gives
+    58.3 kN (not the 15 kN of the rule before). The rule is the force over each wheelset's own limit."""
+    from settlecheck.analysis import indices as ix
+    from settlecheck.analysis.cases import Case, evaluation_zone, run_case
+    from settlecheck.analysis.context import build_context
+    from settlecheck.rules.evaluate import active_rules
+    from settlecheck.rules.registry import RuleRegistry
+
+    f = tmp_path / "h.toml"
+    f.write_text(one_car_project(name="h", speeds="300", realizations=1, extra=SPATIAL + RULES))
+    rp = load_project(f)
+    h_rule = next(a for a in active_rules(RuleRegistry.discover(), rp) if a.id == "CN.GB5599_2019.H")
+    assert h_rule.rule.index == "wheelset_lateral_force_ratio" and h_rule.limit_si == 1.0
+    assert "not applied" in h_rule.rule.statistic and "15 + P0/3" in h_rule.rule.notes
+    ctx = build_context(rp)
+    res = run_case(ctx, Case("CRH380A", 300 / 3.6, "24 m", 0.005, 0))
+    zone = evaluation_zone(ctx.lines["24 m"])
+    p0 = res.static_load[0::2] + res.static_load[1::2]
+    assert p0 == pytest.approx(130.0e3, rel=1e-4)  # [N] static axle load of CRH380A
+    limit = 15e3 + p0[0] / 3.0
+    assert limit == pytest.approx(58.33e3, rel=1e-3)
+    assert ix.wheelset_lateral_force_ratio(res, zone) == pytest.approx(ix.wheelset_lateral_force(res, zone) / limit)
+
+
+def test_short_sperling_record_is_a_validity_flag(spatial_results):
+    """A one-line zone passed at 300 km/h is far shorter than the 5 s Sperling segment: the study says so."""
+    flags = [v for v in spatial_results["validity"] if v["kind"] == "short-sperling-record"]
+    assert len(flags) == 1 and not flags[0]["fails"]
+    assert "CN.GB5599_2019.W_EXCELLENT" in flags[0]["detail"] and "(5 s)" in flags[0]["detail"]
+    record = float(flags[0]["detail"].split("Sperling record ")[1].split(" s")[0])
+    zone_m = float(flags[0]["detail"].split("(zone ")[1].split(" m)")[0])
+    assert record == pytest.approx(zone_m / (300 / 3.6), abs=0.01) and record < 5.0
+
+
+def test_spatial_report_sections_describe_the_spatial_model(tmp_path):
+    """Section 3 of a spatial study: the 35-DOF car, two rails with lateral pads, Kalker / Shen-Hedrick-Elkins
+    contact from the profiles (the proxy wheel profile named as such), four irregularity components."""
+    from settlecheck.report import sections
+    from settlecheck.report.conclusions import _limitations, _recommendations
+
+    f = tmp_path / "m.toml"
+    f.write_text(one_car_project(name="m", extra=SPATIAL + RULES))
+    rp = load_project(f)
+    rows = {r["component"]: r for r in sections.spatial_model_description(rp)}
+    assert "35 DOF" in rows["vehicle"]["model"] and "crh380a_spatial" in rows["vehicle"]["data"]
+    assert "two rails" in rows["rails"]["model"] and "EI_z" in rows["rails"]["data"]
+    assert "lateral k = 30 MN/m" in rows["fastener"]["data"] and "not verified" in rows["fastener"]["data"]
+    c = rows["wheel-rail contact"]
+    assert "Kalker" in c["model"] and "Shen-Hedrick-Elkins" in c["model"] and "μ = 0.3" in c["data"]
+    assert "lma_proxy (PROXY" in c["data"] and "chn60_head (definition not verified)" in c["data"]
+    assert "four" in rows["excitation"]["model"] and "laterally rigid" in rows["girder"]["model"]
+    assert not any("10 DOF" in r["model"] for r in rows.values())
+    (t,) = sections.spatial_vehicle_tables(rp)
+    assert t["id"] == "crh380a_spatial" and any(r["label"].startswith("anti-yaw") for r in t["rows"])
+    damping = {d["part"]: d["assumption"] for d in sections.spatial_damping_assumptions(rp)}
+    assert "Shen-Hedrick-Elkins" in damping["wheel-rail contact"] and "undamped" not in damping["wheel-rail contact"]
+    data = sections.spatial_data_sets(rp)
+    assert {d["id"] for d in data} == {"crh380a_spatial", "lma_proxy", "chn60_head"}
+    assert next(d for d in data if d["id"] == "lma_proxy")["proxy"]
+    res = {
+        "model_version": "vertical-2+spatial-1",
+        "rules": [{"rule_id": "TW", "note": "not evaluated - needs girder torsion or a settlement that differs"}],
+        "verdict": {
+            "not_evaluated": [{"rule_id": "TW", "title": "twist"}],
+            "non_normative": [],
+            "evaluated": [],
+            "caveats": [],
+            "governed_by": "dynamic",
+            "governing_rule": "X",
+            "admissible_settlement_mm": 5.0,
+        },
+        "variants": {"declared": []},
+        "irregularity_checks": [],
+        "seeds": {"realizations": [0]},
+        "governing": {"train": "T", "speed_kmh": 300.0, "girder": "24 m", "rule_id": "X"},
+        "characteristic": [],
+    }
+    rec = " ".join(_recommendations(res, data))
+    assert "TW: needs girder torsion" in rec and "spatial (lateral)" not in rec
+    lim = " ".join(_limitations(res, data))
+    assert "laterally rigid" in lim and "single-point" in lim and "bump stops" in lim

@@ -221,14 +221,29 @@ def sperling_index(
 
     Segments of ``segment_s`` seconds with fractional ``overlap`` are cut from the part of each channel
     inside the zone; a channel whose zone passage is shorter than one segment gives one segment of that
-    length (recorded in the rule notes: W then depends on the length).
+    length (W then depends on the length; the study records such cases as ``short-sperling-record`` validity
+    flags, shown in the report's validity list).
     """
+    return float(np.max(sperling_channels(res, zone, location, segment_s, overlap, window, direction), initial=0.0))
+
+
+def sperling_channels(
+    res,
+    zone,
+    location: str = "bogie",
+    segment_s: float = 5.0,
+    overlap: float = 0.5,
+    window: str = "hann",
+    direction: str = "vertical",
+) -> np.ndarray:
+    """Worst-segment Sperling index of every car-body channel of :func:`carbody_signals` [-] (0 for a channel
+    with fewer than 16 samples in the zone); :func:`sperling_index` is their maximum."""
     fs = sample_rate(res.t)
     sig = carbody_signals(res, location, channel="carbody_acc" if direction == "vertical" else "carbody_lat_acc")
     mask = _car_mask(res, zone, location)
     n_seg = int(round(segment_s * fs))
     step = max(1, int(round(n_seg * (1 - overlap))))
-    worst = 0.0
+    out = np.zeros(sig.shape[1])
     for c in range(sig.shape[1]):
         idx = np.nonzero(mask[:, c])[0]
         if len(idx) < 16:
@@ -236,8 +251,8 @@ def sperling_index(
         x = sig[idx[0] : idx[-1] + 1, c]
         starts = range(0, max(1, len(x) - n_seg + 1), step) if len(x) >= n_seg else [0]
         for s in starts:
-            worst = max(worst, sperling_segment(x[s : s + n_seg], fs, window, direction=direction))
-    return worst
+            out[c] = max(out[c], sperling_segment(x[s : s + n_seg], fs, window, direction=direction))
+    return out
 
 
 def deck_acceleration(res, filt: FilterSpec = FilterSpec()) -> float:
@@ -277,6 +292,23 @@ def derailment_coefficient(res, zone, filt: FilterSpec = FilterSpec()) -> float:
     ok = zone_masks(res, zone)[0] & (q >= DERAILMENT_MIN_LOAD * res.static_load[None, :])
     ratio = np.abs(y) / np.where(ok, q, 1.0)
     return float(np.max(ratio, where=ok, initial=0.0))
+
+
+WHEELSET_LATERAL_FORCE_BASE = 15e3
+"""Constant term of the wheelset lateral force limit H <= 15 kN + P0/3 of GB/T 5599-2019 (P0 the static axle
+load) [N]."""
+
+
+def wheelset_lateral_force_ratio(res, zone, filt: FilterSpec = FilterSpec()) -> float:
+    """max over wheelsets and time of |Y_L + Y_R| / (15 kN + P0/3) in the evaluation zone (spatial model) [-]:
+    the wheelset lateral force normalised by its GB/T 5599-2019 limit, P0 the wheelset's static axle load (the
+    static loads of its two wheels) [N], so that one rule of limit 1 holds for every train (docs/spatial.md,
+    'Outputs and indices'). Raw peak: the code's 2 m / 99.85 % statistic is not applied."""
+    y = filtered(res, "wheel_lateral_force", filt)
+    h = np.abs(y[:, 0::2] + y[:, 1::2])
+    p0 = res.static_load[0::2] + res.static_load[1::2]
+    mask = zone_masks(res, zone)[0][:, 0::2]
+    return float(np.max(h / (WHEELSET_LATERAL_FORCE_BASE + p0 / 3.0)[None, :], where=mask, initial=0.0))
 
 
 def wheelset_lateral_force(res, zone, filt: FilterSpec = FilterSpec()) -> float:

@@ -130,6 +130,13 @@ def _limitations(res: dict, data_sets: list[dict]) -> list[str]:
             + ", ".join(vd["non_normative"])
             + "."
         )
+    if "spatial" in res.get("model_version", ""):
+        out.append(
+            "Spatial model simplifications (docs/spatial.md): girders laterally rigid and without torsion; no rail "
+            "torsion; single-point wheel-rail contact (no two-point or flange-root contact); spin creepage neglected; "
+            "lateral bump stops not modelled; car-body lateral acceleration at the CG height (floor height not in "
+            "the vehicle sources)."
+        )
     for c in vd["caveats"]:
         out.append(f"The governing case rests on {c}.")
     proxies = [d for d in data_sets if d.get("proxy")]
@@ -191,10 +198,15 @@ def _recommendations(res: dict, data_sets: list[dict]) -> list[str]:
             f"({vd['governing_rule']}); where it is approached, apply the admissible speeds of this report."
         )
     if vd["not_evaluated"]:
+        notes = {r["rule_id"]: r.get("note", "") for r in res["rules"]}
+        need = [
+            f"{r['rule_id']}: {notes.get(r['rule_id'], '').removeprefix('not evaluated - ') or 'not evaluated'}"
+            for r in vd["not_evaluated"]
+        ]
         out.append(
             "Evaluate the criteria not covered ("
-            + ", ".join(r["rule_id"] for r in vd["not_evaluated"])
-            + ") with a spatial (lateral) vehicle-track-bridge model before the report is used for acceptance."
+            + "; ".join(need)
+            + ") with an analysis that provides them before the report is used for acceptance."
         )
     if vd["non_normative"]:
         out.append("Confirm the clauses and values of the non-normative limits against the current code text.")

@@ -180,21 +180,30 @@ def _index_figures(num, res: dict) -> list:
     """One numbered utilisation-grid figure per train."""
     index_figs = []
     for f in _index_panels(res):
-        nrows, ncols = len(f["rules"]), len(f["lines"])
-        if ncols == 1 and nrows > 1:  # one girder line: the rules side by side, two per row
-            nrows, ncols = -(-nrows // 2), 2
-        svg = figures.index_grid(f["panels"], nrows, ncols, f"{f['train']}: utilisation against settlement")
-        index_figs.append(
-            num.figure(
-                f"index_{f['train']}",
-                f"{f['train']}: utilisation (value / limit) of each dynamic rule against the pier settlement, worst "
-                "realization at each settlement, one line style and marker per speed; dotted verticals and labels: "
-                "critical settlements d* (cf. Figs. 7–8 of the basis study).",
-                svg,
-                "index-figures",
+        nl = len(f["lines"])
+        ncols = 2 if nl == 1 and len(f["rules"]) > 1 else nl  # one girder line: the rules side by side, two per row
+        per_fig = INDEX_ROWS_PER_FIGURE * (ncols if nl == 1 else 1)  # rules per figure (a row is one rule per line)
+        parts = [f["rules"][i : i + per_fig] for i in range(0, len(f["rules"]), per_fig)]
+        for k, rules in enumerate(parts):
+            panels = f["panels"][k * per_fig * nl : (k * per_fig + len(rules)) * nl]
+            nrows = -(-len(rules) // ncols) if nl == 1 else len(rules)
+            part = f" (part {k + 1} of {len(parts)})" if len(parts) > 1 else ""
+            svg = figures.index_grid(panels, nrows, ncols, f"{f['train']}: utilisation against settlement{part}")
+            index_figs.append(
+                num.figure(
+                    f"index_{f['train']}" + (f"_{k + 1}" if k else ""),
+                    f"{f['train']}{part}: utilisation (value / limit) of each dynamic rule against the pier "
+                    "settlement, worst realization at each settlement, one line style and marker per speed; dotted "
+                    "verticals and labels: critical settlements d* (cf. Figs. 7–8 of the basis study).",
+                    svg,
+                    "index-figures",
+                )
             )
-        )
     return index_figs
+
+
+INDEX_ROWS_PER_FIGURE = 3
+"""Panel rows of one utilisation-grid figure: three rows (about 7.3 in high) fit an A4 page with the caption."""
 
 
 def _history(num, study, res: dict, governing_case, governing_result) -> dict | None:
@@ -208,12 +217,21 @@ def _history(num, study, res: dict, governing_case, governing_result) -> dict | 
             if h["other_peak"] is not None:
                 other = f"; {h['other_text']}: {h['other_peak']:.4g} {h['unit']} peak in the zone"
             filt = " (peak located on the unfiltered signal; the rule filters)" if h["filtered"] else ""
+            if h.get("ride_index") is not None:  # ride index: W of the channel, the plot its acceleration
+                what = (
+                    f"W = {h['ride_index']:.3f} at this channel (the worst), limit "
+                    f"{limit_text(h['limit'], '1', prose=True)}; plotted: the car-body acceleration W is computed "
+                    f"from, peak {h['peak_abs']:.4g} {h['unit']} in the zone"
+                )
+                limits = "no limit line (the limit is on W, not on the acceleration)"
+            else:
+                what = f"peak {h['peak_abs']:.4g} {h['unit']}, limit {limit_text(h['limit'], h['unit'], prose=True)}"
+                limits = "dashed: limits"
             caption = (
                 f"Governing case {g['train']}, {g['speed_kmh']:g} km/h, line {g['girder']}, realization "
                 f"{g['realization']}, at d* = {to_mm(governing_case.settlement):.4f} mm: {h['rule_id']} at the "
-                f"governing channel, {h['channel']} (peak {h['peak_abs']:.4g} {h['unit']}, limit "
-                f"{limit_text(h['limit'], h['unit'], prose=True)}"
-                f"{other}){filt}. Shaded: evaluation zone; dashed: limits; thin verticals: supports, the settled "
+                f"governing channel, {h['channel']} ({what}"
+                f"{other}){filt}. Shaded: evaluation zone; {limits}; thin verticals: supports, the settled "
                 "support dashed. Middle: wheel-rail forces of the same car; bottom: girder mid-span displacements."
             )
             history = {
@@ -285,16 +303,40 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
             "headline",
         )
     num.table("lines", "Girder lines of the study.", "project")
-    num.table("model", "Components of the vertical train-track-bridge model.", "model")
+    spatial = p.analysis.model == "spatial"
+    num.table(
+        "model",
+        "Components of the spatial train-track-bridge model (35-DOF cars on two rails)."
+        if spatial
+        else "Components of the vertical train-track-bridge model.",
+        "model",
+    )
     num.table("girder_freq", "Vertical natural frequencies of the girder types (as modelled).", "model")
     num.table(
         "vehicle_freq",
-        "Car-body bounce and pitch modes per car type (half car, wheelsets fixed: rigid track).",
+        "Car-body bounce and pitch modes per car type (half car, wheelsets fixed: rigid track)"
+        + (
+            "; vertical modes only, the lateral, roll and yaw modes of the 35-DOF car are not listed."
+            if spatial
+            else "."
+        ),
         "model",
     )
     vtabs = sections.vehicle_tables(rp)
     for t in vtabs:
-        num.table(f"vehicle_{t['id']}", f"Vehicle parameters of data set {t['id']} ({t['name']}), full car.", "model")
+        num.table(
+            f"vehicle_{t['id']}",
+            f"Vehicle parameters of data set {t['id']} ({t['name']}), full car"
+            + (": the vertical data of the 35-DOF car." if spatial else "."),
+            "model",
+        )
+    stabs = sections.spatial_vehicle_tables(rp) if spatial else []
+    for t in stabs:
+        num.table(
+            f"spatial_vehicle_{t['id']}",
+            f"Lateral, roll and yaw parameters of spatial data set {t['id']} ({t['name']}), every car.",
+            "model",
+        )
     num.table("damping", "Damping assumptions.", "model")
     num.table("loadcases", "Load cases.", "loadcases")
     num.table("rules", "Evaluation criteria: clause, index, location, filter, statistic, limit and evidence.", "rules")
@@ -331,6 +373,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
         s["figures"] = [f for f in num.figures.values() if f["section"] == s["id"]]
         s["tables"] = [t for t in num.tables.values() if t["section"] == s["id"]]
     generated = res["generated"]
+    data_sets = ctx["data_sets"] + (sections.spatial_data_sets(rp) if spatial else [])
     rules = [
         {**r, "evidence_label": EVIDENCE.get(r["evidence"], r["evidence"]), "unit_text": _unit(r["unit"])}
         for r in res["rules"]
@@ -358,15 +401,18 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
         "rules": rules,
         "evidence_levels": EVIDENCE,
         "project_info": sections.project_description(rp),
-        "model_rows": sections.model_description(rp),
+        "spatial_model": spatial,
+        "model_rows": sections.spatial_model_description(rp) if spatial else sections.model_description(rp),
         "girder_frequencies": sections.girder_frequency_rows(rp),
         "vehicle_frequencies": sections.vehicle_frequency_rows(rp),
         "vehicle_tables": vtabs,
-        "damping": sections.damping_assumptions(rp),
+        "spatial_vehicle_tables": stabs,
+        "damping": sections.spatial_damping_assumptions(rp) if spatial else sections.damping_assumptions(rp),
         "load_cases": sections.load_cases(rp, len(res["seeds"]["realizations"])),
         "execution": res.get("execution", {}),
         "sensitivity": sens,
-        "findings": conclusions(res, ctx["data_sets"], ctx["refinement"]),
+        "data_sets": data_sets,
+        "findings": conclusions(res, data_sets, ctx["refinement"]),
     }
 
 

@@ -475,12 +475,19 @@ def governing_channel(study, case, res) -> dict | None:
             peak=float(rate[it, w]),
             peak_x=float(wheel_x[it, w]),
         )
-    elif index in ("derailment_coefficient", "wheelset_lateral_force"):  # spatial model: per wheel / wheelset
+    elif index in ("derailment_coefficient", "wheelset_lateral_force", "wheelset_lateral_force_ratio"):  # spatial
         y, q = res.wheel_lateral_force, res.wheel_force
         if index == "derailment_coefficient":
             ok = q >= 0.1 * res.static_load[None, :]
             sig, label, ylabel = np.abs(y) / np.where(ok, q, 1.0) * ok, "wheel", "derailment coefficient |Y/Q| [–]"
             xs = wheel_x
+        elif index == "wheelset_lateral_force_ratio":
+            from settlecheck.analysis.indices import WHEELSET_LATERAL_FORCE_BASE
+
+            p0 = res.static_load[0::2] + res.static_load[1::2]
+            sig = np.abs(y[:, 0::2] + y[:, 1::2]) / (WHEELSET_LATERAL_FORCE_BASE + p0 / 3.0)[None, :]
+            label, ylabel = "wheelset", "wheelset lateral force H / (15 kN + P₀/3) [–]"
+            xs = wheel_x[:, 0::2]
         else:
             sig, label, ylabel = (
                 np.abs(y[:, 0::2] + y[:, 1::2]) * to_unit,
@@ -518,14 +525,24 @@ def governing_channel(study, case, res) -> dict | None:
             peak=float(acc[it, g]),
             peak_x=float(res.x_lead[it]),
         )
-    else:  # car-body rules (acceleration, ride index): the car and point of the largest |a| in the zone
+    else:  # car-body rules: acceleration (largest |a| in the zone) or ride index (worst W)
         loc = rule["location"] if rule["location"] in ("bogie", "centre", "worst") else "bogie"
         lateral = index in ("carbody_lateral_acceleration", "sperling_lateral")  # spatial model
         channel = "carbody_lat_acc" if lateral else "carbody_acc"
+        ride = index in ("sperling_vertical", "sperling_lateral")
+        if ride:  # the signal is the acceleration W is computed from [m/s^2], not in the rule's unit
+            to_unit = 1.0
+            out["unit"] = "m/s²"
         sig = carbody_signals(res, loc, channel=channel) * to_unit
         reps = {"centre": 1, "bogie": 2, "worst": 3}[loc]
         inside = np.repeat((car_x >= zone[0]) & (car_x <= zone[1]), reps, axis=1)
-        it, ch = np.unravel_index(np.argmax(np.where(inside, np.abs(sig), -np.inf)), sig.shape)
+        if ride:
+            w_ch = _sperling_of_channels(study, res, rule["rule_id"], zone, loc, "lateral" if lateral else "vertical")
+            ch = int(np.argmax(w_ch))
+            it = int(np.argmax(np.where(inside[:, ch], np.abs(sig[:, ch]), -np.inf)))
+            out["ride_index"] = float(w_ch[ch])
+        else:
+            it, ch = np.unravel_index(np.argmax(np.where(inside, np.abs(sig), -np.inf)), sig.shape)
         car = ch // reps
         point = {"centre": 0, "bogie": 1 + ch % 2, "worst": ch % 3}[loc]
         acc = getattr(res, channel)[:, car, :] * to_unit
@@ -538,7 +555,7 @@ def governing_channel(study, case, res) -> dict | None:
             signal=acc[:, point],
             signal_label=f"car {car + 1}, {_SHORT[point]}",
             ylabel=f"car-body {'lateral ' if lateral else ''}acceleration [{out['unit']}]",
-            limit_signs=(1, -1),
+            limit_signs=() if ride else (1, -1),  # a ride-index limit is not an acceleration
             peak=float(acc[it, point]),
             peak_x=float(car_x[it, car]),
             other=acc[:, other_point],
@@ -552,8 +569,21 @@ def governing_channel(study, case, res) -> dict | None:
     out["p0_kN"] = float(res.static_load[car * per_car] / 1e3)
     out["x_girder"] = out["x"]
     out["girder_mm"] = {f"girder {g + 1}": to_mm(res.girder_disp[:, g]) for g in range(res.girder_disp.shape[1])}
-    out["title"] = f"{rule['rule_id']}: {out['channel']}"
+    out["title"] = f"{rule['rule_id']}: {out['channel']}" + (
+        f", W = {out['ride_index']:.3f}" if out.get("ride_index") is not None else ""
+    )
     return out
+
+
+def _sperling_of_channels(study, res, rule_id: str, zone, location: str, direction: str) -> np.ndarray:
+    """Worst-segment Sperling index of every car-body channel of the run for the rule ``rule_id`` (its segment,
+    overlap and window) [-]; :func:`settlecheck.analysis.indices.sperling_channels`."""
+    from settlecheck.analysis.indices import sperling_channels
+    from settlecheck.rules.evaluate import active_rules
+    from settlecheck.rules.registry import RuleRegistry
+
+    r = next(a.rule for a in active_rules(RuleRegistry.discover(), study.context.rp) if a.id == rule_id)
+    return sperling_channels(res, zone, location, r.segment_s, r.overlap, r.window, direction)
 
 
 def transition_run(study) -> dict | None:
@@ -601,3 +631,219 @@ def transition_run(study) -> dict | None:
         "line": ln.spec.name,
         "settlement_mm": float(to_mm(d)),
     }
+
+
+SPATIAL_PARAMETERS = (
+    ("car_body_roll_inertia", "car-body roll inertia J_cx", "kg m²", 1.0, "{:,.0f}"),
+    ("car_body_yaw_inertia", "car-body yaw inertia J_cz", "kg m²", 1.0, "{:,.0f}"),
+    ("bogie_roll_inertia", "bogie roll inertia J_tx (one bogie)", "kg m²", 1.0, "{:,.0f}"),
+    ("bogie_yaw_inertia", "bogie yaw inertia J_tz (one bogie)", "kg m²", 1.0, "{:,.0f}"),
+    ("wheelset_roll_inertia", "wheelset roll inertia J_wx", "kg m²", 1.0, "{:,.0f}"),
+    ("wheelset_yaw_inertia", "wheelset yaw inertia J_wz", "kg m²", 1.0, "{:,.0f}"),
+    ("height_car_body", "car-body CG above rail top", "m", 1.0, "{:.3f}"),
+    ("height_bogie", "bogie-frame CG above rail top", "m", 1.0, "{:.3f}"),
+    ("primary_half_span", "lateral half span of the primary springs", "m", 1.0, "{:.3f}"),
+    ("primary_stiffness_x", "primary stiffness k_px (per axle box)", "MN/m", 1e-6, "{:.3g}"),
+    ("primary_stiffness_y", "primary stiffness k_py (per axle box)", "MN/m", 1e-6, "{:.3g}"),
+    ("arm_stiffness_x", "axle-box arm node, longitudinal", "MN/m", 1e-6, "{:.4g}"),
+    ("arm_stiffness_y", "axle-box arm node, lateral", "MN/m", 1e-6, "{:.4g}"),
+    ("primary_damper", "primary vertical damper, first slope (per box)", "kN s/m", 1e-3, "{:.4g}"),
+    ("secondary_half_span", "lateral half span of the air springs", "m", 1.0, "{:.3f}"),
+    ("secondary_stiffness_x", "secondary stiffness k_sx (per air spring)", "MN/m", 1e-6, "{:.3g}"),
+    ("secondary_stiffness_y", "secondary stiffness k_sy (per air spring)", "MN/m", 1e-6, "{:.3g}"),
+    ("lateral_damper", "secondary lateral damper, first slope", "kN s/m", 1e-3, "{:.4g}"),
+    ("lateral_damper_joint", "lateral damper series joint (0 = none)", "MN/m", 1e-6, "{:.4g}"),
+    ("yaw_damper", "anti-yaw damper, first slope (per bogie side)", "kN s/m", 1e-3, "{:.5g}"),
+    ("yaw_damper_joint", "anti-yaw damper series joint (0 = none)", "MN/m", 1e-6, "{:.4g}"),
+    ("anti_roll_stiffness", "anti-roll bar (per bogie)", "MN m/rad", 1e-6, "{:.4g}"),
+    ("traction_rod_stiffness", "traction rod (per bogie)", "MN/m", 1e-6, "{:.4g}"),
+)
+"""(SpatialCarData attribute, label, display unit, factor SI -> display unit, format) of the spatial tables."""
+
+
+def _spatial_sets(rp) -> list:
+    """The spatial data sets of the fleet, one per data set id, in fleet order."""
+    from settlecheck.analysis.context import spatial_vehicle_of
+
+    out: dict = {}
+    for i in range(len(rp.trains)):
+        sp = spatial_vehicle_of(rp, i)
+        out.setdefault(sp.id, sp)
+    return list(out.values())
+
+
+def _profile_label(pid: str) -> str:
+    """A profile id with its status: 'lma_proxy (PROXY for ..., geometry of s1002; definition not verified)'."""
+    from settlecheck.config import library
+
+    d = library.load("profiles", pid)
+    tags = []
+    if d.provenance.proxy:
+        tags.append(f"PROXY for {d.provenance.proxy_for}" + (f", geometry of {d.same_as}" if d.same_as else ""))
+    if not d.verified:
+        tags.append("definition not verified")
+    return pid + (f" ({'; '.join(tags)})" if tags else "")
+
+
+def spatial_vehicle_tables(rp) -> list[dict]:
+    """Lateral, roll and yaw parameters of the 35-DOF car: one table per spatial data set (the values apply to
+    every car of the vertical vehicle it extends), with the source and the linearisation of the dampers."""
+    tables = []
+    for sp in _spatial_sets(rp):
+        rows = [
+            {"label": label, "unit": unit, "value": fmt.format(getattr(sp.car, attr) * factor)}
+            for attr, label, unit, factor, fmt in SPATIAL_PARAMETERS
+        ]
+        rows.append({"label": "rolling-circle spacing 2 b₀", "unit": "m", "value": f"{sp.rolling_circle_spacing:.3f}"})
+        pv = sp.provenance
+        tables.append(
+            {
+                "id": sp.id,
+                "name": sp.name,
+                "vertical_vehicle": sp.vertical_vehicle,
+                "trains": [t.spec.name for t in rp.trains if t.vehicle.id == sp.vertical_vehicle],
+                "rows": rows,
+                "wheel_profile": _profile_label(sp.wheel_profile),
+                "rail_profile": _profile_label(sp.rail_profile),
+                "damping_linearisation": sp.damping_linearisation,
+                "estimated": list(sp.estimated),
+                "source": pv.source,
+                "date": pv.date,
+                "evidence": pv.evidence,
+            }
+        )
+    return tables
+
+
+def spatial_data_sets(rp) -> list[dict]:
+    """Provenance records (as the report's data-set table) of the spatial data sets and their wheel and rail
+    profiles; a profile whose definition is not verified says so in its name."""
+    from settlecheck.config import library
+
+    out, seen = [], set()
+    for sp in _spatial_sets(rp):
+        for kind, d in [("spatial vehicle", sp)] + [
+            ("profile", library.load("profiles", pid)) for pid in (sp.wheel_profile, sp.rail_profile)
+        ]:
+            if d.id in seen:
+                continue
+            seen.add(d.id)
+            pv = d.provenance
+            name = d.name + ("" if getattr(d, "verified", True) else " — definition NOT VERIFIED")
+            out.append(
+                {
+                    "kind": kind,
+                    "id": d.id,
+                    "name": name,
+                    "source": pv.source,
+                    "date": pv.date,
+                    "evidence": pv.evidence,
+                    "notes": pv.notes,
+                    "proxy": pv.proxy,
+                    "proxy_for": pv.proxy_for,
+                    "proxy_reason": pv.proxy_reason,
+                    "estimated": bool(getattr(d, "estimated", ())),
+                }
+            )
+    return out
+
+
+def spatial_model_description(rp) -> list[dict]:
+    """The spatial model's components with their data (rows: component, model, data); docs/spatial.md,
+    'Coupled spatial model'."""
+    a = rp.project.analysis
+    r = rp.rail
+    f = rp.fastener
+    n_modes = sorted({g.modes for ln in rp.lines for g in ln.girders})
+    sets = _spatial_sets(rp)
+    profiles = sorted({(sp.wheel_profile, sp.rail_profile) for sp in sets})
+    hertz = (
+        "Hertz constant G from the profile curvatures at the contact point"
+        if a.spatial_hertz == "profiles"
+        else f"Hertz constant G from the {rp.project.track.wheel_profile} tread formula of the vertical model"
+    )
+    comps = [a.lateral_excitation and "vertical profile, alignment, cross level and gauge" or "vertical profile only"]
+    return [
+        {
+            "component": "vehicle",
+            "model": "35 DOF per car: car body, two bogie frames and four wheelsets, each lateral, vertical, roll, "
+            "pitch and yaw; primary springs with axle-box arm nodes, air springs, secondary lateral dampers, "
+            "anti-yaw dampers (Maxwell elements with their series joints), anti-roll bars, traction rods; cars "
+            "not coupled; lateral bump stops not modelled",
+            "data": ", ".join(f"{sp.id} (+ {sp.vertical_vehicle})" for sp in sets),
+        },
+        {
+            "component": "rails",
+            "model": "two rails, each an Euler-Bernoulli beam in vertical and lateral bending (Hermite elements, "
+            f"{a.elements_per_bay} per fastener bay) on a moving window {a.window_margin:g} m beyond the first "
+            "and last wheel; rail torsion not modelled",
+            "data": f"{r.id}: EI_y = {r.bending_stiffness / 1e6:.3f} MN m², EI_z = "
+            f"{a.rail_lateral_bending_stiffness / 1e6:.3f} MN m², m = {r.mass_per_length:.2f} kg/m",
+        },
+        {
+            "component": "fastener",
+            "model": "discrete linear spring-dashpots per rail seat, vertical (rail to girder or ground) and "
+            "lateral (rail to rigid support)",
+            "data": f"{f.id}: vertical k = {f.stiffness / 1e6:.4g} MN/m, c = {f.damping / 1e3:.4g} kN s/m; lateral "
+            f"k = {a.fastener_lateral_stiffness / 1e6:.4g} MN/m, c = {a.fastener_lateral_damping / 1e3:.4g} kN s/m "
+            "(standard-track values of Zhai 2020, not verified for this fastener); spacing "
+            f"{f.spacing:g} m",
+        },
+        {
+            "component": "girder",
+            "model": "simply supported Euler-Bernoulli beams by modal superposition, "
+            f"{' / '.join(str(n) for n in n_modes)} vertical mode(s) per girder, modal damping, loaded by the "
+            "fasteners of both rails; laterally rigid and without torsion",
+            "data": ", ".join(dict.fromkeys(g.id for ln in rp.lines for g in ln.girders)),
+        },
+        {
+            "component": "wheel-rail contact",
+            "model": "single point per wheel from a rigid contact table of the wheel and rail profiles against the "
+            "wheelset lateral shift (rolling radius, contact angle, curvatures); nonlinear Hertz normal force "
+            f"N = (δ/G)^(3/2), loss of contact allowed; {hertz}; Kalker linear creep forces (f11, f22; spin "
+            "creepage and f23 neglected) saturated by Shen-Hedrick-Elkins with μ N",
+            "data": "; ".join(
+                f"wheel {w} on rail {rl}" for w, rl in ((_profile_label(w), _profile_label(rl)) for w, rl in profiles)
+            )
+            + f"; μ = {a.friction:g}",
+        },
+        {
+            "component": "excitation",
+            "model": "static rail deformation from the pier settlement (closed form, the same on both rails) + four "
+            "random irregularity components, each its own sample and seed + deterministic defects",
+            "data": (rp.spectrum.id + " family: " + comps[0]) if rp.spectrum is not None else "no random irregularity",
+        },
+        {
+            "component": "time integration",
+            "model": f"rails: Newmark (γ = {a.rail_newmark_gamma:g}, β = {a.rail_newmark_beta:.6g}), normal force "
+            "implicit in the vertical rail, lateral creep force implicit in the lateral rail velocity; vehicles and "
+            "girders: Zhai's explicit two-step method (ψ = φ = 1/2)",
+            "data": f"Δt = {a.dt * 1e3:g} ms; output {a.output_rate:g} Hz (block averages)",
+        },
+    ]
+
+
+def spatial_damping_assumptions(rp) -> list[dict]:
+    """Damping of the spatial model: girders as the vertical model, the dampers of the 35-DOF car, both fastener
+    directions, the contact (rows: part, assumption)."""
+    rows = [r for r in damping_assumptions(rp) if r["part"].startswith("girder")]
+    for sp in _spatial_sets(rp):
+        rows.append({"part": f"vehicle {sp.id}", "assumption": sp.damping_linearisation})
+    a = rp.project.analysis
+    f = rp.fastener
+    rows.append(
+        {
+            "part": f"fastener {f.id}",
+            "assumption": f"viscous, vertical c = {f.damping / 1e3:.4g} kN s/m, lateral c = "
+            f"{a.fastener_lateral_damping / 1e3:.4g} kN s/m per rail seat",
+        }
+    )
+    rows.append({"part": f"rail {rp.rail.id}", "assumption": "no material damping of the rails themselves"})
+    rows.append(
+        {
+            "part": "wheel-rail contact",
+            "assumption": "no normal damping (Hertz spring); the creep forces dissipate energy (Kalker / "
+            "Shen-Hedrick-Elkins)",
+        }
+    )
+    return rows

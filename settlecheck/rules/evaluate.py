@@ -63,7 +63,7 @@ class ActiveRule:
         """Why the rule cannot be evaluated by the vertical model."""
         if self.rule.index in NEEDS_STATIC_ZK:
             return "not evaluated - needs a static ZK-load analysis of the girder"
-        if self.spatial:
+        if self.spatial or self.rule.index == "track_twist":  # neither model has girder torsion
             return "not evaluated - needs girder torsion or a settlement that differs across the track"
         return "not evaluated - needs the spatial model"
 

@@ -23,6 +23,7 @@ NEEDS_SPATIAL = {
     "carbody_lateral_acceleration",
     "derailment_coefficient",
     "wheelset_lateral_force",
+    "wheelset_lateral_force_ratio",
     "sperling_lateral",
     "track_twist",
 }
@@ -77,6 +78,10 @@ def _wheelset_lateral(res, zone, rule, ctx):
     return ix.wheelset_lateral_force(res, zone, _filter(rule, ctx))
 
 
+def _wheelset_lateral_ratio(res, zone, rule, ctx):
+    return ix.wheelset_lateral_force_ratio(res, zone, _filter(rule, ctx))
+
+
 def _sperling_lateral(res, zone, rule, ctx):
     return ix.sperling_index(res, zone, rule.location, rule.segment_s, rule.overlap, rule.window, "lateral")
 
@@ -85,6 +90,7 @@ SPATIAL_INDICES = {
     "carbody_lateral_acceleration": _carbody_lateral,
     "derailment_coefficient": _derailment,
     "wheelset_lateral_force": _wheelset_lateral,
+    "wheelset_lateral_force_ratio": _wheelset_lateral_ratio,
     "sperling_lateral": _sperling_lateral,
 }
 """Indices of :data:`NEEDS_SPATIAL` that the spatial model (``[analysis] model = "spatial"``) evaluates;
