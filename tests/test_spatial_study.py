@@ -125,6 +125,19 @@ def test_governing_figure_shows_the_lateral_channel(tmp_path):
         assert h["ride_index"] == pytest.approx(w, rel=1e-12), rid
         assert h["unit"] == "m/s²" and h["limit_signs"] == () and f"W = {w:.3f}" in h["title"]
 
+    # with a vertical governing rule, the lateral rule of highest utilisation in the run gets its own figure
+    from settlecheck.report.sections import worst_lateral_channel
+
+    limits = {r["rule_id"]: r["limit"] for r in results["rules"]}
+    util = {rid: v / limits[rid] for rid, v in expected.items()}
+    util["CN.GB5599_2019.W_LATERAL"] = ix.sperling_index(res, zone, "bogie", 5.0, 0.5, "hann", "lateral") / 3.0
+    _Study.results = {**results, "governing": {**results["governing"], "rule_id": "CN.GB5599_2019.W_EXCELLENT"}}
+    lat = worst_lateral_channel(_Study, case, res)
+    worst = max(util, key=util.get)
+    assert lat["rule_id"] == worst and lat["utilisation"] == pytest.approx(util[worst], rel=1e-3)
+    _Study.results = {**results, "governing": {**results["governing"], "rule_id": "CN.TB10621.QP"}}
+    assert worst_lateral_channel(_Study, case, res) is None  # a lateral governing rule has its figure already
+
 
 def test_wheelset_lateral_force_rule_uses_the_axle_load_limit(tmp_path):
     """GB/T 5599-2019: H <= 15 + P0/3 kN with P0 the static axle load; CRH380A P0 = 2 x 65.00 kN = 130.0 kN gives

@@ -238,7 +238,26 @@ def _history(num, study, res: dict, governing_case, governing_result) -> dict | 
                 "channel": h["channel"],
                 "figure": num.figure("history", caption, figures.governing_history(h), "history"),
                 "settlement_mm": to_mm(governing_case.settlement),
+                "lateral": None,
             }
+            if study.context.rp.project.analysis.model == "spatial":
+                lat = sections.worst_lateral_channel(study, governing_case, governing_result)
+                if lat is not None:
+                    w = f"W = {lat['ride_index']:.3f}, " if lat.get("ride_index") is not None else ""
+                    cap = (
+                        f"The lateral rule of highest utilisation in the same run, {lat['rule_id']}: its channel, "
+                        f"{lat['channel']} ({w}utilisation {lat['utilisation']:.3f}, peak {lat['peak_abs']:.4g} "
+                        f"{lat['unit']}). Shaded: evaluation zone"
+                        + ("" if not lat["limit_signs"] else "; dashed: limits")
+                        + "; thin verticals: supports, the settled support dashed. Middle: wheel-rail forces of the "
+                        "same car; bottom: girder mid-span displacements."
+                    )
+                    history["lateral"] = {
+                        "rule_id": lat["rule_id"],
+                        "channel": lat["channel"],
+                        "utilisation": lat["utilisation"],
+                        "figure": num.figure("history_lateral", cap, figures.governing_history(lat), "history"),
+                    }
     return history
 
 

@@ -409,7 +409,37 @@ _LOCATION = {0: "car-body centre", 1: "over the front bogie", 2: "over the rear 
 _SHORT = {0: "centre", 1: "front bogie", 2: "rear bogie"}
 
 
-def governing_channel(study, case, res) -> dict | None:
+LATERAL_INDICES = (
+    "derailment_coefficient",
+    "wheelset_lateral_force",
+    "wheelset_lateral_force_ratio",
+    "carbody_lateral_acceleration",
+    "sperling_lateral",
+)
+"""Indices of the lateral rules (spatial model) that get a time-history figure of their own channel."""
+
+
+def worst_lateral_channel(study, case, res) -> dict | None:
+    """The channel (as :func:`governing_channel`) of the lateral rule of highest utilisation in the governing run,
+    with ``utilisation`` [-] (value / limit; W / limit for a ride index); None without a lateral dynamic rule or
+    when the governing rule is itself lateral (its figure is the governing one)."""
+    rules = {r["rule_id"]: r for r in study.results["rules"]}
+    gov = study.results["governing"].get("rule_id")
+    if gov in rules and rules[gov]["index"] in LATERAL_INDICES:
+        return None
+    best = None
+    for r in rules.values():
+        if r["kind"] != "dynamic" or r["index"] not in LATERAL_INDICES:
+            continue
+        h = governing_channel(study, case, res, rule_id=r["rule_id"])
+        value = h["ride_index"] if h.get("ride_index") is not None else h["peak_abs"]
+        h["utilisation"] = value / r["limit"]
+        if best is None or h["utilisation"] > best["utilisation"]:
+            best = h
+    return best
+
+
+def governing_channel(study, case, res, rule_id: str | None = None) -> dict | None:
     """The channel of the governing rule's peak in the governing run, with what its figure shows.
 
     Finds the car and measuring point (car-body rules), the wheel (wheel unloading) or the girder (deck
@@ -423,6 +453,8 @@ def governing_channel(study, case, res) -> dict | None:
         The governing case (train, speed [m/s], line, settlement [m], realization).
     res : SimulationResult
         Its full run.
+    rule_id : str, optional
+        Show this rule's channel instead of the governing rule's.
 
     Returns
     -------
@@ -435,8 +467,8 @@ def governing_channel(study, case, res) -> dict | None:
     from settlecheck.analysis.indices import carbody_signals
     from settlecheck.rules.model import UNIT_TO_SI
 
-    gov = study.results["governing"]
-    rule = next((r for r in study.results["rules"] if r["rule_id"] == gov.get("rule_id")), None)
+    rid = rule_id if rule_id is not None else study.results["governing"].get("rule_id")
+    rule = next((r for r in study.results["rules"] if r["rule_id"] == rid), None)
     if rule is None:
         return None
     lc = study.context.lines[case.line]
