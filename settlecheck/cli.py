@@ -341,19 +341,57 @@ def _run_study(rp, jobs, scheduler, no_cache, method, force=False, connect_timeo
 
 
 def _print_governing(res):
+    """The admissible settlement and the check that governs it (as on page 1 of the report), then the dynamic
+    threshold beside it."""
+    vd = res.get("verdict") or {}
+    if "admissible_settlement_mm" in vd:
+        if vd["admissible_settlement_mm"] is None:
+            click.echo(
+                "admissible settlement: not bounded within the settlement range "
+                "(no static limit, no dynamic rule reached)"
+            )
+        else:
+            click.echo(
+                f"admissible settlement: {vd['admissible_settlement_mm']:.2f} mm, governed by the {vd['governed_by']} "
+                f"check {vd['governing_rule']} (girder line {vd['governing_girder']})"
+            )
+        st = vd.get("static") or {}
+        if st.get("critical_settlement_mm") is not None:
+            click.echo(
+                f"static settlement limit: {st['critical_settlement_mm']:.2f} mm  "
+                f"({st['rule_id']}, girder {st['girder']})"
+            )
     g = res["governing"]
     if g["status"] == "reached":
         click.echo(
-            f"governing threshold: {g['critical_settlement_mm']:.2f} mm  ({g['train']}, "
+            f"dynamic threshold: {g['critical_settlement_mm']:.2f} mm  ({g['train']}, "
             f"{g['speed_kmh']:g} km/h, girder {g['girder']}, {g['rule_id']}, realization {g['realization']})"
         )
     elif g["status"] == "not-reached":
-        click.echo("governing threshold: not reached within the settlement range (no rule fails)")
+        click.echo("dynamic threshold: not reached within the settlement range (no dynamic rule fails)")
     else:
         click.echo(
-            f"governing threshold: 0 mm - fails without settlement ({g['train']}, {g['speed_kmh']:g} km/h, "
+            f"dynamic threshold: 0 mm - fails without settlement ({g['train']}, {g['speed_kmh']:g} km/h, "
             f"girder {g['girder']}, {g['rule_id']})"
         )
+
+
+def _print_margins(res):
+    """The design settlement with the margin factors lambda* = critical / design of the admissible settlement,
+    the static limit and the dynamic threshold (the three of Table "summary" on page 1)."""
+    dc = res["design_check"]
+    d = dc["design_settlement_mm"]
+    vd = res.get("verdict") or {}
+    parts = []
+    adm = vd.get("admissible_settlement_mm")
+    if d and adm is not None:
+        parts.append(f"margin factor lambda* = admissible / design = {adm / d:.2f}")
+    st = (vd.get("static") or {}).get("margin_factor")
+    dy = (vd.get("dynamic") or {}).get("margin_factor", dc["margin_factor"])
+    side = [f"{k} {v:.2f}" for k, v in (("static", st), ("dynamic", dy)) if v]
+    if side:
+        parts.append("(" + ", ".join(side) + ")")
+    click.echo(f"design settlement {d:.2f} mm" + (", " + " ".join(parts) if parts else ""))
 
 
 @main.command("run")
@@ -465,10 +503,7 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
     click.echo(f"{res['project']['name']}")
     _print_governing(res)
     if dc["design_settlement_mm"] is not None:
-        click.echo(
-            f"design settlement {dc['design_settlement_mm']:.2f} mm"
-            + (f", margin factor lambda* = {dc['margin_factor']:.2f}" if dc["margin_factor"] else "")
-        )
+        _print_margins(res)
         click.echo(
             f"{'train':>10s} {'km/h':>5s} {'girder':>7s} {'rule':>26s} {'value':>9s} {'limit':>9s} {'util':>6s}  status"
         )

@@ -124,8 +124,33 @@ def test_validate_reads_the_profile_csv(tmp_path, row, needles):
     f = project(tmp_path, with_profile("m.csv"))
     write_profile(tmp_path / "m.csv", -300.0, 400.0, bad_row=row)
     rv = cli("validate", f)
-    assert_input_error(rv, "m.csv", *needles)
+    # the project file and the key that references the CSV first, then the CSV and its line (review item 14)
+    assert_input_error(rv, 'p.toml: track.irregularity.profile_csv = "m.csv": ', "m.csv", *needles)
     assert inproc("run", f, "-o", tmp_path / "out").stderr == rv.stderr
+
+
+def test_missing_csv_names_the_project_file_and_key(tmp_path):
+    assert_input_error(
+        cli("validate", project(tmp_path, with_profile("nothere.csv"))),
+        'p.toml: track.irregularity.profile_csv = "nothere.csv": ',
+        "profile CSV not found",
+    )
+    text = QUICK.replace("[analysis]", '[[track.defects]]\nkind = "csv"\npath = "gone.csv"\n\n[analysis]', 1)
+    assert_input_error(cli("validate", project(tmp_path, text)), 'track.defects[0].path = "gone.csv": ', "not found")
+
+
+@pytest.mark.parametrize("design", ["50.0", "30.5"])
+def test_design_settlement_outside_the_range_is_refused(tmp_path, design):
+    f = project(tmp_path, QUICK.replace("design_settlement_mm = 5.0", f"design_settlement_mm = {design}"))
+    needles = ("project.design_settlement_mm", f"value {float(design):g} mm", "line[0].settlement_range_mm = [0, 30]")
+    assert_input_error(cli("validate", f), *needles)
+    assert_input_error(inproc("check", f), *needles)
+
+
+def test_design_settlement_at_the_range_end_is_accepted(tmp_path):
+    f = project(tmp_path, QUICK.replace("design_settlement_mm = 5.0", "design_settlement_mm = 30.0"))
+    r = inproc("validate", f)
+    assert r.exit_code == 0, r.output
 
 
 # --- item 5: user mistakes are input errors, named, before any simulation -----------------------------------

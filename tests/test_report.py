@@ -335,11 +335,12 @@ def test_report_sections_and_labels(report_dir):
     assert f"d* = {d_star:.4f} mm" in cap.group(1)
     assert re.search(r"governing channel, car \d+, (over the (front|rear) bogie|car-body centre)", cap.group(1))
     # rules: evidence labels, static rules without the dynamic processing text, print units
-    rows = dict(
-        re.findall(
-            r"<tr><td class=\"l\">([A-Z][A-Z0-9_.]+)</td>(.*?)</tr>", html[html.index('id="rules-table"') :], re.S
-        )
+    found = re.findall(
+        r"<tr><td class=\"l\">([A-Z][A-Z0-9_.<>wbr]+)</td>(.*?)</tr>", html[html.index('id="rules-table"') :], re.S
     )
+    # rule ids break only between their dot-separated tokens (review item 13): a <wbr> after every dot
+    assert found and all(raw.replace("<wbr>", "").count(".") == raw.count(".<wbr>") for raw, _ in found)
+    rows = {raw.replace("<wbr>", ""): row for raw, row in found}
     for r in res["rules"]:
         row = rows[r["rule_id"]]
         if r["evidence"] == "V":

@@ -5,7 +5,8 @@
 the first run, and both report the same message. The checks, in order:
 
 1. the data files and their contents (measured profile CSV, defect CSVs: header, rows, finite values,
-   strictly increasing x);
+   strictly increasing x), each error naming the project file and the key that references the CSV;
+   the design settlement inside every searched settlement range;
 2. the coverage of the measured profile: it must span the whole path any wheel runs over, from the rear
    wheel at the start of the run-in to the leading wheel at the end of the run-out;
 3. the stability of the numerical settings (``dt_s``, ``elements_per_bay``) for every train;
@@ -82,6 +83,7 @@ def preflight(rp: ResolvedProject, *, method: str | None = None, force: bool = F
     """
     ctx = build_context(rp)
     check_data_files(rp)
+    check_design_settlement(rp)
     check_profile_coverage(ctx)
     check_numerics(ctx)
     size = study_size(ctx, method or rp.project.analysis.method)
@@ -90,14 +92,64 @@ def preflight(rp: ResolvedProject, *, method: str | None = None, force: bool = F
     return size
 
 
+def read_referenced_csv(rp: ResolvedProject, key: str, relpath: str) -> tuple[np.ndarray, np.ndarray]:
+    """Read a profile CSV referenced by the project; returns x [m] and z [m].
+
+    Parameters
+    ----------
+    rp : ResolvedProject
+        The loaded project.
+    key : str
+        Key path of the reference in the project file, e.g. ``track.irregularity.profile_csv``.
+    relpath : str
+        The value of that key (relative to the project file's directory).
+
+    Raises
+    ------
+    InputError
+        Naming the project file, the key path and its value, then the CSV file and line that is wrong.
+    """
+    try:
+        return read_profile_csv(rp.base_dir / relpath)
+    except InputError as exc:
+        where = f"{exc.file}: {exc.key}" if exc.key else exc.file
+        raise InputError(rp.file, f'{key} = "{relpath}"', f"{where}: {exc.message}") from None
+
+
 def check_data_files(rp: ResolvedProject) -> None:
-    """Read the measured profile and every defect CSV (errors name the file and line)."""
+    """Read the measured profile and every defect CSV (errors name the project file, the key path, the CSV
+    file and its line)."""
     irr = rp.project.track.irregularity
     if irr.profile_csv is not None:
-        read_profile_csv(rp.base_dir / irr.profile_csv)
-    for d in rp.project.track.defects:
+        read_referenced_csv(rp, "track.irregularity.profile_csv", irr.profile_csv)
+    for i, d in enumerate(rp.project.track.defects):
         if d.kind == "csv":
-            read_profile_csv(rp.base_dir / d.path)
+            read_referenced_csv(rp, f"track.defects[{i}].path", d.path)
+
+
+def check_design_settlement(rp: ResolvedProject) -> None:
+    """The design settlement must lie inside the settlement range of every searched line.
+
+    The threshold search, the governing-case verification run and the contact-loss check cover the
+    settlement range only; a design settlement beyond it would be judged by superposition outside every
+    simulated state, so it is refused rather than extrapolated.
+    """
+    d = rp.project.project.design_settlement
+    if d is None:
+        return
+    for i, ln in enumerate(rp.project.line):
+        if ln.settled_pier is None:
+            continue
+        lo, hi = ln.settlement_range
+        if not lo <= d <= hi:
+            raise InputError(
+                rp.file,
+                "project.design_settlement_mm",
+                f"value {d * 1e3:g} mm lies outside line[{i}].settlement_range_mm = [{lo * 1e3:g}, {hi * 1e3:g}] "
+                f"(line {ln.name!r}); allowed: {lo * 1e3:g} <= design_settlement_mm <= {hi * 1e3:g}. Widen "
+                "the settlement range to cover the design settlement (the search and its verification run "
+                "cover the range only)",
+            )
 
 
 def simulated_path(ctx: StudyContext) -> tuple[float, float]:
@@ -117,7 +169,7 @@ def check_profile_coverage(ctx: StudyContext) -> None:
     if irr.profile_csv is None:
         return
     path = rp.base_dir / irr.profile_csv
-    xs, _ = read_profile_csv(path)
+    xs, _ = read_referenced_csv(rp, "track.irregularity.profile_csv", irr.profile_csv)
     lo, hi = simulated_path(ctx)
     if xs[0] > lo or xs[-1] < hi:
         raise InputError(

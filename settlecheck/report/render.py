@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import jinja2
+import markupsafe
 
 from settlecheck._resources import data_dir
 from settlecheck.report.document import limit_text, print_unit
@@ -38,6 +39,14 @@ def _status(s):
     }.get(s, s)
 
 
+def _ident(s):
+    """An identifier for print with a line-break opportunity (``<wbr>``) after each dot: a narrow column breaks
+    "CN.TB10621.DECK_AZ_SLAB" between its tokens, never inside one."""
+    if s is None:
+        return "—"
+    return markupsafe.Markup(".<wbr>").join(markupsafe.escape(str(s)).split("."))
+
+
 def environment() -> jinja2.Environment:
     """The jinja2 environment: templates from the package data, autoescape, formatting filters."""
     env = jinja2.Environment(
@@ -48,7 +57,14 @@ def environment() -> jinja2.Environment:
         lstrip_blocks=True,
     )
     env.filters.update(
-        num=_num, mm=_mm, status=_status, kmh=_kmh, limit=limit_text, unit=print_unit, train=train_marker([])
+        num=_num,
+        ident=_ident,
+        mm=_mm,
+        status=_status,
+        kmh=_kmh,
+        limit=limit_text,
+        unit=print_unit,
+        train=train_marker([]),
     )
     return env
 
