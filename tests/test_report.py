@@ -163,6 +163,15 @@ def test_check_passes_and_writes_junit(report_dir, tmp_path):
     r = _check(report_dir / "quick.toml", "--junit", str(tmp_path / "j.xml"), "--json", str(tmp_path / "r.json"))
     assert r.exit_code == 0, r.output
     assert "RESULT: PASS" in r.output and "CN.TB10621.CB_AZ" in r.output
+    # the summary says what page 1 says: the admissible settlement, its governing check, lambda* of it (item 11)
+    vd = json.loads((tmp_path / "r.json").read_text())["verdict"]
+    adm = vd["admissible_settlement_mm"]
+    assert (
+        f"admissible settlement: {adm:.2f} mm, governed by the {vd['governed_by']} check {vd['governing_rule']}"
+        in r.output
+    )
+    assert f"margin factor lambda* = admissible / design = {adm / 5.0:.2f}" in r.output
+    assert "governing threshold" not in r.output
     suite = ET.parse(tmp_path / "j.xml").getroot()
     cases = suite.findall("testcase")
     assert int(suite.get("tests")) == len(cases) and int(suite.get("failures")) == 0

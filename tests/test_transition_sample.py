@@ -75,3 +75,36 @@ def test_validate_refuses_a_support_mass_beyond_the_coupling_limit(tmp_path):
     r = CliRunner().invoke(main, ["validate", str(tmp_path / "p.toml")])
     assert r.exit_code == 2, r.output
     assert "analysis.dt_s" in r.output and "dt*sqrt(k/m) = 1.27 > 1" in r.output
+
+
+def test_report_tables_name_the_support_stacks_not_the_replaced_fastener():
+    """Review item 9: with track sections the provenance, model, damping and project text show the stacks (all
+    layer dampings, the caveat of the deck stack's source) and say the fastener gives the rail-seat spacing only."""
+    from settlecheck.report.context import provenance_rows
+    from settlecheck.report.sections import damping_assumptions, model_description, project_description
+
+    rp = project.load_project(SAMPLES / "transition.toml")
+    rows = provenance_rows(rp)
+    stacks = {r["id"]: r for r in rows if r["kind"] == "support stack"}
+    assert set(stacks) == {"ballasted_embankment_zhai2004", "sleeper_on_deck_zhai2004"}
+    deck = stacks["sleeper_on_deck_zhai2004"]["notes"]
+    assert "pad under sleeper on the deck 120 MN/m, 600 kN s/m" in deck and "rail pad 65 MN/m, 75 kN s/m" in deck
+    assert "not a value of the paper" in deck and "125.5 kg" in deck
+    fast = next(r for r in rows if r["kind"] == "fastener")
+    assert fast["notes"].startswith("Used for the rail-seat spacing only")
+    damping = {d["part"]: d["assumption"] for d in damping_assumptions(rp)}
+    assert not any(k.startswith("fastener") for k in damping)
+    assert "c = 600 kN s/m" in damping["support stack sleeper_on_deck_zhai2004"]
+    support = next(r for r in model_description(rp) if r["component"] == "rail supports")
+    assert "600 kN s/m" in support["data"] and "masses implicit" not in support["model"]
+    assert "60 MN/m" not in project_description(rp)["fastener"]
+
+
+def test_without_sections_the_fastener_rows_stay():
+    from settlecheck.report.context import provenance_rows
+    from settlecheck.report.sections import damping_assumptions
+
+    rp = project.load_project(SAMPLES / "quick.toml")
+    assert [r["kind"] for r in provenance_rows(rp)][:2] == ["rail", "fastener"]
+    assert not any(r["kind"] == "support stack" for r in provenance_rows(rp))
+    assert any(d["part"].startswith("fastener") for d in damping_assumptions(rp))

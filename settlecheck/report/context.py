@@ -10,6 +10,7 @@ from settlecheck import MODEL_VERSION, __version__
 from settlecheck.analysis.excitation_study import excitation_data
 from settlecheck.config._schema import to_dict
 from settlecheck.report.document import build_document
+from settlecheck.report.sections import stack_layers_text
 from settlecheck.units import to_kmh, to_mm
 
 
@@ -28,6 +29,38 @@ def _provenance(kind: str, d) -> dict:
         "proxy_reason": pv.proxy_reason,
         "estimated": getattr(d, "estimated", False),
     }
+
+
+def provenance_rows(rp) -> list[dict]:
+    """The rows of the provenance table: rail, fastener, spectrum, girders, vehicles and support stacks.
+
+    With track sections the fastener row says that only its rail-seat spacing is used, and every support
+    stack gets a row with its layers (stiffness, damping, masses per rail seat) and its per-rail conversion.
+    """
+    p = rp.project
+    data_sets = [_provenance("rail", rp.rail), _provenance("fastener", rp.fastener)]
+    if p.track.sections:
+        data_sets[-1]["notes"] = (
+            f"Used for the rail-seat spacing only: the support stacks of the track sections replace its spring "
+            f"and dashpot. {data_sets[-1]['notes']}"
+        ).strip()
+    for st in dict((st.id, st) for st in rp.stacks).values():
+        row = _provenance("support stack", st)
+        row["notes"] = " ".join(
+            x for x in (f"Layers per rail seat: {stack_layers_text(st)}.", st.per_rail_conversion, row["notes"]) if x
+        )
+        data_sets.append(row)
+    if rp.spectrum is not None:
+        data_sets.append(_provenance("spectrum", rp.spectrum))
+    seen = set()
+    for ln in rp.lines:
+        for g in ln.girders:
+            if g.id not in seen:
+                seen.add(g.id)
+                data_sets.append(_provenance("girder", g))
+    for t in rp.trains:
+        data_sets.append({**_provenance("vehicle", t.vehicle), "label": t.spec.name})
+    return data_sets
 
 
 def _critical_tables(res: dict) -> list[dict]:
@@ -88,17 +121,7 @@ def build_context(
     speeds_kmh = sorted({f"{to_kmh(v):g}" for t in rp.trains for v in t.spec.speed_list}, key=float)
     deformation = [{"line": ln["line"], "rows": ln["deformation"]} for ln in exc["lines"]]
     irregularity = [{k: v for k, v in irr.items() if not k.startswith("_")} for irr in exc["irregularity"][:1]]
-    data_sets = [_provenance("rail", rp.rail), _provenance("fastener", rp.fastener)]
-    if rp.spectrum is not None:
-        data_sets.append(_provenance("spectrum", rp.spectrum))
-    seen = set()
-    for ln in rp.lines:
-        for g in ln.girders:
-            if g.id not in seen:
-                seen.add(g.id)
-                data_sets.append(_provenance("girder", g))
-    for t in rp.trains:
-        data_sets.append({**_provenance("vehicle", t.vehicle), "label": t.spec.name})
+    data_sets = provenance_rows(rp)
     unverified = [r for r in res["rules"] if not r["normative"]]
     ctx = {
         "title": p.report.title or p.project.name,

@@ -238,18 +238,24 @@ def _support_row(rp) -> dict:
             sec.region
             or f"{sec.from_x if sec.from_x is not None else '-inf'} to {sec.to_x if sec.to_x is not None else 'inf'} m"
         )
-        layers = " – ".join(
-            f"{la.name} {la.stiffness / 1e6:.4g} MN/m"
-            + (f" – {la.mass_below:g} kg {la.mass_below_name}".rstrip() if la.mass_below is not None else "")
-            for la in st.layers
-        )
-        parts.append(f"{where}: {st.id} ({layers}; series {st.series_stiffness / 1e6:.4g} MN/m)")
+        parts.append(f"{where}: {st.id} ({stack_layers_text(st)}; series {st.series_stiffness / 1e6:.4g} MN/m)")
     return {
         "component": "rail supports",
         "model": "support stack per rail seat: up to three spring-dashpot layers with lumped masses between them, "
-        "the lowest on the girder (or ground); masses implicit per stack, coupled to the rail by the pad",
+        "the lowest on the girder (or ground); the masses of each stack are integrated implicitly (Newmark) and "
+        f"coupled to the rail by the pad; the stacks replace the spring of the fastener {f.id}",
         "data": "; ".join(parts) + f"; spacing {f.spacing:g} m",
     }
+
+
+def stack_layers_text(st) -> str:
+    """The layers of a support stack from the rail down, with stiffness [MN/m], damping [kN s/m] and the
+    masses between them [kg]: "rail pad 65 MN/m, 75 kN s/m – 125.5 kg half sleeper – ..."."""
+    return " – ".join(
+        f"{la.name} {la.stiffness / 1e6:.4g} MN/m, {la.damping / 1e3:.4g} kN s/m"
+        + (f" – {la.mass_below:g} kg {la.mass_below_name}".rstrip() if la.mass_below is not None else "")
+        for la in st.layers
+    )
 
 
 def model_description(rp) -> list[dict]:
@@ -333,12 +339,22 @@ def damping_assumptions(rp) -> list[dict]:
             }
         )
     f = rp.fastener
-    rows.append(
-        {
-            "part": f"fastener {f.id}",
-            "assumption": f"viscous c_p = {f.damping / 1e3:.4g} kN s/m per rail seat ({f.context})",
-        }
-    )
+    if not rp.project.track.sections:
+        rows.append(
+            {
+                "part": f"fastener {f.id}",
+                "assumption": f"viscous c_p = {f.damping / 1e3:.4g} kN s/m per rail seat ({f.context})",
+            }
+        )
+    for st in dict((st.id, st) for st in rp.stacks).values():
+        rows.append(
+            {
+                "part": f"support stack {st.id}",
+                "assumption": "viscous dashpot in every layer, per rail seat: "
+                + "; ".join(f"{la.name} c = {la.damping / 1e3:.4g} kN s/m" for la in st.layers)
+                + f" ({st.context}); replaces the fastener {f.id}",
+            }
+        )
     rows.append({"part": f"rail {rp.rail.id}", "assumption": "no material damping of the rail itself"})
     rows.append({"part": "wheel-rail contact", "assumption": "undamped Hertz contact"})
     return rows
@@ -400,7 +416,10 @@ def project_description(rp) -> dict:
         "target_threshold_mm": None if p.project.target_threshold is None else to_mm(p.project.target_threshold),
         "track_type": p.track.track_type,
         "rail": rp.rail.name,
-        "fastener": rp.fastener.name,
+        "fastener": rp.fastener.name
+        if not p.track.sections
+        else f"{rp.fastener.id} for the rail-seat spacing {rp.fastener.spacing:g} m only; its spring and dashpot are "
+        f"replaced by the support stacks {', '.join(dict.fromkeys(st.id for st in rp.stacks))} of the track sections",
         "lines": lines,
     }
 
