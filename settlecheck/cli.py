@@ -145,7 +145,12 @@ def library_show(name):
 
 @main.command()
 @click.argument("directory", type=click.Path())
-@click.option("--sample", default="quick", show_default=True, help="sample project to copy")
+@click.option(
+    "--sample",
+    default="quick",
+    show_default=True,
+    help="sample project to copy: quick, wuhan-guangzhou, basis_spatial (spatial model) or transition (support stacks)",
+)
 def init(directory, sample):
     """Scaffold a project directory from a shipped sample project."""
     from settlecheck._resources import data_dir
@@ -186,7 +191,7 @@ def rules_show(name):
     """Print every rule of a rule set with limit, clause and evidence."""
     from settlecheck.rules.registry import NEEDS_SPATIAL, NEEDS_STATIC_ZK, SPATIAL_INDICES, RuleRegistry
 
-    rs = RuleRegistry.discover().load(name)
+    rs = RuleRegistry.discover().load(name, file="<command line>", key="rules show NAME")
     click.echo(f"{rs.ruleset.name} ({rs.ruleset.code} {rs.ruleset.edition})\nsource: {rs.ruleset.source}\n")
     for r in rs.rule:
         flag = ""

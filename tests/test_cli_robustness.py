@@ -357,3 +357,22 @@ def test_init_sets_the_name_and_keeps_comments(tmp_path):
 def test_validate_output_states_the_size(tmp_path):
     r = inproc("validate", project(tmp_path))
     assert r.exit_code == 0 and "about 4 runs" in r.stdout  # 1 group: d = 0, d_ref, 1 realization + 1 verification
+
+
+def test_init_help_and_readme_name_every_shipped_sample():
+    """Review item 22: the --sample help and the README list every shipped sample project."""
+    from settlecheck._resources import data_dir
+
+    names = sorted(p.stem for p in data_dir("samples").glob("*.toml"))
+    assert {"quick", "wuhan-guangzhou", "basis_spatial", "transition"} <= set(names)
+    help_text = " ".join(inproc("init", "--help").output.split())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    row = next(ln for ln in readme.splitlines() if "settlecheck init DIR" in ln)
+    for n in names:
+        assert n in help_text and f"`{n}`" in row, n
+
+
+def test_rules_show_unknown_names_the_command_line():
+    r = inproc("rules", "show", "nonexist")
+    assert r.exit_code == 2 and "<command line>: rules show NAME: unknown rule set 'nonexist'" in r.output
+    assert "<inline>" not in r.output

@@ -293,6 +293,16 @@ def test_cover_contents_and_numbered_figures_and_tables(report_dir):
     # cover sheet from the [report] keys
     assert doc.fields["document_number"] == "SC-T-0042" and doc.fields["revision"] == "C"
     assert doc.fields["date"] == res["generated"][:10]
+    # page 1 carries the conclusion of Section 1 (review item 12) and the time the report was written (item 20)
+    cover = html[html.index('id="cover"') : html.index("</section>", html.index('id="cover"'))]
+    vd = res["verdict"]
+    assert f'id="cover-verdict" data-mm="{vd["admissible_settlement_mm"]}"' in cover
+    assert (
+        f"Admissible settlement: {vd['admissible_settlement_mm']:.2f} mm, governed by the {vd['governed_by']}" in cover
+    )
+    assert (
+        vd["statement"] in cover and "Report written " in cover and f"from the results of {res['generated']}" in cover
+    )
     assert (doc.fields["prepared_by"], doc.fields["checked_by"], doc.fields["approved_by"]) == (
         "P. Preparer",
         "Q. Checker",

@@ -108,3 +108,19 @@ def test_without_sections_the_fastener_rows_stay():
     assert [r["kind"] for r in provenance_rows(rp)][:2] == ["rail", "fastener"]
     assert not any(r["kind"] == "support stack" for r in provenance_rows(rp))
     assert any(d["part"].startswith("fastener") for d in damping_assumptions(rp))
+
+
+def test_numerical_settings_list_spatial_keys_only_for_the_spatial_model_and_method_once():
+    """Review item 15: the vertical model's table has no spatial-only keys; ``method`` appears once, as run."""
+    from settlecheck.config.project import SPATIAL_ONLY_ANALYSIS_KEYS
+    from settlecheck.report.context import numerical_settings
+
+    vertical = project.load_project(SAMPLES / "quick.toml").project.analysis
+    rows = dict(numerical_settings(vertical, "superposition"))
+    assert [k for k, _ in numerical_settings(vertical, "superposition")].count("method") == 1
+    assert not set(SPATIAL_ONLY_ANALYSIS_KEYS) & set(rows) and "dt_s" in rows
+    assert rows["method"] == "superposition"
+    over = dict(numerical_settings(vertical, "brute-force"))["method"]
+    assert over == "brute-force (project file: superposition; set on the command line)"
+    spatial = project.load_project(SAMPLES / "basis_spatial.toml").project.analysis
+    assert set(SPATIAL_ONLY_ANALYSIS_KEYS) <= set(dict(numerical_settings(spatial, spatial.method)))

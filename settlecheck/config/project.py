@@ -379,6 +379,17 @@ class AnalysisSpec:
     )
 
 
+SPATIAL_ONLY_ANALYSIS_KEYS = (
+    "friction_coefficient",
+    "spatial_hertz",
+    "lateral_excitation",
+    "rail_lateral_bending_stiffness_MNm2",
+    "fastener_lateral_stiffness_MN_per_m",
+    "fastener_lateral_damping_kNs_per_m",
+)
+"""``[analysis]`` keys that only the spatial model (``model = "spatial"``) reads."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class ReportSpec:
     """Report settings."""

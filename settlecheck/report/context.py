@@ -9,6 +9,7 @@ from __future__ import annotations
 from settlecheck import MODEL_VERSION, __version__
 from settlecheck.analysis.excitation_study import excitation_data
 from settlecheck.config._schema import to_dict
+from settlecheck.config.project import SPATIAL_ONLY_ANALYSIS_KEYS
 from settlecheck.report.document import build_document
 from settlecheck.report.sections import stack_layers_text
 from settlecheck.units import to_kmh, to_mm
@@ -61,6 +62,23 @@ def provenance_rows(rp) -> list[dict]:
     for t in rp.trains:
         data_sets.append({**_provenance("vehicle", t.vehicle), "label": t.spec.name})
     return data_sets
+
+
+def numerical_settings(analysis, method: str) -> list[tuple[str, object]]:
+    """Rows (key, value) of the numerical-settings table: the ``[analysis]`` keys the chosen model reads, and
+    ``method`` once, as run (with the project file's value if the command line overrode it).
+
+    Parameters
+    ----------
+    analysis : AnalysisSpec
+        The project's ``[analysis]`` section.
+    method : str
+        The method the study ran ("superposition" or "brute-force").
+    """
+    skip = () if analysis.model == "spatial" else SPATIAL_ONLY_ANALYSIS_KEYS
+    rows = [(k, v) for k, v in to_dict(analysis).items() if k not in skip and k != "method"]
+    note = "" if method == analysis.method else f" (project file: {analysis.method}; set on the command line)"
+    return [*rows, ("method", f"{method}{note}")]
 
 
 def _critical_tables(res: dict) -> list[dict]:
@@ -162,6 +180,7 @@ def build_context(
         ],
         "track": to_dict(p.track),
         "analysis": to_dict(p.analysis),
+        "numerical_settings": numerical_settings(p.analysis, res["method"]),
         "rules": res["rules"],
         "unverified_rules": unverified,
         "verification": res["verification"],

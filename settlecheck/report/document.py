@@ -14,6 +14,7 @@ import numpy as np
 
 from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
+from settlecheck.study import timestamp
 from settlecheck.units import to_mm
 
 SECTIONS = (
@@ -343,6 +344,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
             "document_number": rep.document_number,
             "revision": rep.revision,
             "date": generated[:10],
+            "report_written": timestamp(),
             "prepared_by": rep.prepared_by,
             "checked_by": rep.checked_by,
             "approved_by": rep.approved_by,
