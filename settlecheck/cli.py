@@ -202,7 +202,8 @@ def rules_show(name):
         elif r.index in NEEDS_STATIC_ZK:
             flag = "  [not evaluated: needs a static ZK-load analysis]"
         click.echo(f"{r.id}: {r.title}{flag}")
-        click.echo(f"    limit {r.comparison} {r.limit:g} {r.unit}; index {r.index}; {r.definition}")
+        unit = "" if r.unit == "1" else f" {r.unit}"  # a dimensionless limit is printed without "1"
+        click.echo(f"    limit {r.comparison} {r.limit:g}{unit}; index {r.index}; {r.definition}")
         unverified = "" if r.normative else " (not normative: unverified)"
         click.echo(f"    clause: {r.clause}; evidence {r.evidence}{unverified}")
         if r.speed_range_kmh or r.track_type != "any":

@@ -4,6 +4,7 @@ asserted. ``validate`` runs every check ``run`` makes before its first simulatio
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -376,3 +377,14 @@ def test_rules_show_unknown_names_the_command_line():
     r = inproc("rules", "show", "nonexist")
     assert r.exit_code == 2 and "<command line>: rules show NAME: unknown rule set 'nonexist'" in r.output
     assert "<inline>" not in r.output
+
+
+def test_dimensionless_limits_are_printed_without_a_unit_one():
+    """Review item 19: "limit <= 0.8", not "limit <= 0.8 1"; a limit with a unit keeps it."""
+    from settlecheck.report.junit import _unit
+
+    out = inproc("rules", "show", "tb10621-2014").output
+    assert re.search(r"limit <= 0\.8; index derailment_coefficient", out), out
+    assert not re.search(r"limit \S+ [\d.]+ 1;", out)
+    assert "limit <= 0.13 g;" in out
+    assert _unit("1") == "" and _unit("mm") == " mm"

@@ -5,6 +5,11 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 
+def _unit(u: str) -> str:
+    """A unit after a value in a message: " g", " mm"; nothing for a dimensionless value ("1") [-]."""
+    return "" if u == "1" else f" {u}"
+
+
 def junit_xml(results: dict) -> str:
     """JUnit XML text of the design check in ``results``."""
     dc = results["design_check"]
@@ -20,8 +25,8 @@ def junit_xml(results: dict) -> str:
             ET.SubElement(
                 case,
                 "failure",
-                message=f"{o['rule_id']}: value {o['value']:.4g} {o['unit']} > limit "
-                f"{o['limit']:.4g} {o['unit']} (clause: {o['clause']})",
+                message=f"{o['rule_id']}: value {o['value']:.4g}{_unit(o['unit'])} > limit "
+                f"{o['limit']:.4g}{_unit(o['unit'])} (clause: {o['clause']})",
             )
         elif o["status"] != "pass":
             skip += 1
@@ -33,7 +38,9 @@ def junit_xml(results: dict) -> str:
         n += 1
         if s["status"] == "fail":
             fail += 1
-            ET.SubElement(case, "failure", message=f"{s['rule_id']}: {s['value']:.4g} {s['unit']} > {s['limit']:.4g}")
+            ET.SubElement(
+                case, "failure", message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}"
+            )
     if dc["target_threshold_mm"] is not None:
         case = ET.SubElement(suite, "testcase", classname="threshold", name="governing threshold >= target")
         n += 1

@@ -39,12 +39,15 @@ def _status(s):
     }.get(s, s)
 
 
-def _ident(s):
-    """An identifier for print with a line-break opportunity (``<wbr>``) after each dot: a narrow column breaks
-    "CN.TB10621.DECK_AZ_SLAB" between its tokens, never inside one."""
+def _ident(s, separators="."):
+    """An identifier for print with a line-break opportunity (``<wbr>``) after each separator character: a
+    narrow column breaks "CN.TB10621.DECK_AZ_SLAB" between its tokens, never inside one."""
     if s is None:
         return "—"
-    return markupsafe.Markup(".<wbr>").join(markupsafe.escape(str(s)).split("."))
+    out = markupsafe.escape(str(s))
+    for sep in separators:
+        out = markupsafe.Markup(sep + "<wbr>").join(out.split(sep))
+    return out
 
 
 def environment() -> jinja2.Environment:

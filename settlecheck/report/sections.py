@@ -466,7 +466,7 @@ def governing_channel(study, case, res) -> dict | None:
     car_x, wheel_x = res.car_x(), res.wheel_x()
     out = {
         "rule_id": rule["rule_id"],
-        "unit": rule["unit"].replace("m/s2", "m/s²"),
+        "unit": {"m/s2": "m/s²", "1": "–"}.get(rule["unit"], rule["unit"]),  # as document.print_unit
         "limit": rule["limit"],
         "zone": zone,
         "supports_x": lc.geom.support_x.tolist(),
