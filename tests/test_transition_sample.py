@@ -124,3 +124,18 @@ def test_numerical_settings_list_spatial_keys_only_for_the_spatial_model_and_met
     assert over == "brute-force (project file: superposition; set on the command line)"
     spatial = project.load_project(SAMPLES / "basis_spatial.toml").project.analysis
     assert set(SPATIAL_ONLY_ANALYSIS_KEYS) <= set(dict(numerical_settings(spatial, spatial.method)))
+
+
+def test_irregularity_figure_legend_fits_and_the_caption_names_the_spectrum():
+    """Review item 17: the legend column held "target tbt3352_vertical" and clipped it; the legend now says
+    "target spectrum" and the id is in the caption."""
+    import numpy as np
+
+    from settlecheck.excitation.irregularity import ProfileSample
+    from settlecheck.report import figures
+
+    rp = project.load_project(SAMPLES / "quick.toml")
+    x = np.arange(0.0, 600.0, 0.25)
+    z = 1e-3 * np.sin(2 * np.pi * x / 20.0)
+    svg = figures.irregularity_sample(ProfileSample(x0=0.0, dx=0.25, z=z), rp.spectrum, (2.0, 120.0), "t")
+    assert "target spectrum" in svg and f"target {rp.spectrum.id}" not in svg

@@ -166,7 +166,8 @@ def _excitation_figures(num, exc: dict | None, rp) -> list:
             exc_figs.append(
                 num.figure(
                     "irregularity",
-                    f"Vertical profile sample (seed {irr['seed']}) and its Welch PSD against the target spectrum over "
+                    f"Vertical profile sample (seed {irr['seed']}) and its Welch PSD against the target spectrum"
+                    f"{'' if rp.spectrum is None else ' ' + rp.spectrum.id} over "
                     f"{p.track.irregularity.band[0]:g}–{p.track.irregularity.band[1]:g} m; sample RMS "
                     f"{irr['sample_rms_mm']:.3f} mm, target {irr['target_rms_mm']:.3f} mm "
                     "(cf. Fig. 5 of the basis study).",

@@ -233,11 +233,10 @@ def irregularity_sample(sample, spectrum, band_m, title: str) -> str:
         fb = np.sqrt(fb[edges[:-1]] * fb[np.maximum(edges[1:] - 1, edges[:-1])])
         sb = np.array([np.mean(s[band][a:b]) * 1e6 for a, b in zip(edges[:-1], np.maximum(edges[1:], edges[:-1] + 1))])
     ax2.loglog(fb, sb, color="0.35", linewidth=0.7, label="sample (Welch)")
+    # the legend column is narrow: the spectrum's id goes into the caption, the legend says "target spectrum"
     if spectrum is not None:
         ff = np.logspace(np.log10(1 / band_m[1]), np.log10(1 / band_m[0]), 200)
-        ax2.loglog(
-            ff, psd(spectrum, ff) * 1e6, color="black", linestyle="--", linewidth=1.2, label=f"target {spectrum.id}"
-        )
+        ax2.loglog(ff, psd(spectrum, ff) * 1e6, color="black", linestyle="--", linewidth=1.2, label="target spectrum")
     ax2.set_xlabel("spatial frequency f [1/m]")
     ax2.set_ylabel("PSD [mm²/(1/m)]")
     for axis in (ax2.xaxis, ax2.yaxis):  # plain-text powers of ten: no mathtext parsing, no minor labels
