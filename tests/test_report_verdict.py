@@ -248,3 +248,30 @@ def test_envelope_basis_and_dynamic_not_reached(tmp_path):
     assert vd.dynamic_margin_factor is None and vd.measuring_point is None
     js = s.to_json()["verdict"]
     assert js["basis"] == "envelope" and js["admissible_settlement_mm"] == pytest.approx(5.0)
+
+
+def test_cover_flags_failing_model_validity():
+    """Review items 4/12: page 1 says when a case lies outside the model's validity (details in Section 1)."""
+    from types import SimpleNamespace
+
+    from settlecheck.report.render import environment
+
+    vd = {"admissible_settlement_mm": 5.0, "governed_by": "static", "governing_rule": "R.S", "governing_girder": "24 m"}
+    ctx = {
+        "cover": {"title": "t", "project": "t", "description": "", "document_number": "", "revision": "", "date": "d"}
+        | {"prepared_by": "", "checked_by": "", "approved_by": "", "report_written": "w"},
+        "verdict": {**vd, "status": "fail", "statement": "FAIL for the evaluated criteria"},
+        "governing": {"status": "not-reached"},
+        "design": {"design_settlement_mm": 5.0, "target_threshold_mm": None},
+        "sec": {"headline": SimpleNamespace(number=1), "reproducibility": SimpleNamespace(number=14)},
+        "version": "v",
+        "model_version": "m",
+        "author": "",
+    }
+    tpl = environment().get_template("partials/cover.html")
+    results = {"generated": "g", "input_sha256": "0" * 64}
+    bad = [{"kind": "speed-above-validated", "case": "c", "detail": "d", "fails": True}]
+    html = tpl.render(**ctx, results={**results, "validity": bad})
+    assert 'id="cover-validity" class="fail"' in html and "1 note(s), 1 FAILING (Section 1)" in html
+    assert "Admissible settlement: 5.00 mm, governed by the static check R.S (girder line 24 m)" in html
+    assert 'id="cover-validity"' not in tpl.render(**ctx, results={**results, "validity": []})
