@@ -145,7 +145,12 @@ def library_show(name):
 
 @main.command()
 @click.argument("directory", type=click.Path())
-@click.option("--sample", default="quick", show_default=True, help="sample project to copy")
+@click.option(
+    "--sample",
+    default="quick",
+    show_default=True,
+    help="sample project to copy: quick, wuhan-guangzhou, basis_spatial (spatial model) or transition (support stacks)",
+)
 def init(directory, sample):
     """Scaffold a project directory from a shipped sample project."""
     from settlecheck._resources import data_dir
@@ -186,7 +191,7 @@ def rules_show(name):
     """Print every rule of a rule set with limit, clause and evidence."""
     from settlecheck.rules.registry import NEEDS_SPATIAL, NEEDS_STATIC_ZK, SPATIAL_INDICES, RuleRegistry
 
-    rs = RuleRegistry.discover().load(name)
+    rs = RuleRegistry.discover().load(name, file="<command line>", key="rules show NAME")
     click.echo(f"{rs.ruleset.name} ({rs.ruleset.code} {rs.ruleset.edition})\nsource: {rs.ruleset.source}\n")
     for r in rs.rule:
         flag = ""
@@ -197,7 +202,8 @@ def rules_show(name):
         elif r.index in NEEDS_STATIC_ZK:
             flag = "  [not evaluated: needs a static ZK-load analysis]"
         click.echo(f"{r.id}: {r.title}{flag}")
-        click.echo(f"    limit {r.comparison} {r.limit:g} {r.unit}; index {r.index}; {r.definition}")
+        unit = "" if r.unit == "1" else f" {r.unit}"  # a dimensionless limit is printed without "1"
+        click.echo(f"    limit {r.comparison} {r.limit:g}{unit}; index {r.index}; {r.definition}")
         unverified = "" if r.normative else " (not normative: unverified)"
         click.echo(f"    clause: {r.clause}; evidence {r.evidence}{unverified}")
         if r.speed_range_kmh or r.track_type != "any":
@@ -341,19 +347,57 @@ def _run_study(rp, jobs, scheduler, no_cache, method, force=False, connect_timeo
 
 
 def _print_governing(res):
+    """The admissible settlement and the check that governs it (as on page 1 of the report), then the dynamic
+    threshold beside it."""
+    vd = res.get("verdict") or {}
+    if "admissible_settlement_mm" in vd:
+        if vd["admissible_settlement_mm"] is None:
+            click.echo(
+                "admissible settlement: not bounded within the settlement range "
+                "(no static limit, no dynamic rule reached)"
+            )
+        else:
+            click.echo(
+                f"admissible settlement: {vd['admissible_settlement_mm']:.2f} mm, governed by the {vd['governed_by']} "
+                f"check {vd['governing_rule']} (girder line {vd['governing_girder']})"
+            )
+        st = vd.get("static") or {}
+        if st.get("critical_settlement_mm") is not None:
+            click.echo(
+                f"static settlement limit: {st['critical_settlement_mm']:.2f} mm  "
+                f"({st['rule_id']}, girder {st['girder']})"
+            )
     g = res["governing"]
     if g["status"] == "reached":
         click.echo(
-            f"governing threshold: {g['critical_settlement_mm']:.2f} mm  ({g['train']}, "
+            f"dynamic threshold: {g['critical_settlement_mm']:.2f} mm  ({g['train']}, "
             f"{g['speed_kmh']:g} km/h, girder {g['girder']}, {g['rule_id']}, realization {g['realization']})"
         )
     elif g["status"] == "not-reached":
-        click.echo("governing threshold: not reached within the settlement range (no rule fails)")
+        click.echo("dynamic threshold: not reached within the settlement range (no dynamic rule fails)")
     else:
         click.echo(
-            f"governing threshold: 0 mm - fails without settlement ({g['train']}, {g['speed_kmh']:g} km/h, "
+            f"dynamic threshold: 0 mm - fails without settlement ({g['train']}, {g['speed_kmh']:g} km/h, "
             f"girder {g['girder']}, {g['rule_id']})"
         )
+
+
+def _print_margins(res):
+    """The design settlement with the margin factors lambda* = critical / design of the admissible settlement,
+    the static limit and the dynamic threshold (the three of Table "summary" on page 1)."""
+    dc = res["design_check"]
+    d = dc["design_settlement_mm"]
+    vd = res.get("verdict") or {}
+    parts = []
+    adm = vd.get("admissible_settlement_mm")
+    if d and adm is not None:
+        parts.append(f"margin factor lambda* = admissible / design = {adm / d:.2f}")
+    st = (vd.get("static") or {}).get("margin_factor")
+    dy = (vd.get("dynamic") or {}).get("margin_factor", dc["margin_factor"])
+    side = [f"{k} {v:.2f}" for k, v in (("static", st), ("dynamic", dy)) if v]
+    if side:
+        parts.append("(" + ", ".join(side) + ")")
+    click.echo(f"design settlement {d:.2f} mm" + (", " + " ".join(parts) if parts else ""))
 
 
 @main.command("run")
@@ -465,10 +509,7 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
     click.echo(f"{res['project']['name']}")
     _print_governing(res)
     if dc["design_settlement_mm"] is not None:
-        click.echo(
-            f"design settlement {dc['design_settlement_mm']:.2f} mm"
-            + (f", margin factor lambda* = {dc['margin_factor']:.2f}" if dc["margin_factor"] else "")
-        )
+        _print_margins(res)
         click.echo(
             f"{'train':>10s} {'km/h':>5s} {'girder':>7s} {'rule':>26s} {'value':>9s} {'limit':>9s} {'util':>6s}  status"
         )

@@ -4,6 +4,7 @@ asserted. ``validate`` runs every check ``run`` makes before its first simulatio
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -124,8 +125,33 @@ def test_validate_reads_the_profile_csv(tmp_path, row, needles):
     f = project(tmp_path, with_profile("m.csv"))
     write_profile(tmp_path / "m.csv", -300.0, 400.0, bad_row=row)
     rv = cli("validate", f)
-    assert_input_error(rv, "m.csv", *needles)
+    # the project file and the key that references the CSV first, then the CSV and its line (review item 14)
+    assert_input_error(rv, 'p.toml: track.irregularity.profile_csv = "m.csv": ', "m.csv", *needles)
     assert inproc("run", f, "-o", tmp_path / "out").stderr == rv.stderr
+
+
+def test_missing_csv_names_the_project_file_and_key(tmp_path):
+    assert_input_error(
+        cli("validate", project(tmp_path, with_profile("nothere.csv"))),
+        'p.toml: track.irregularity.profile_csv = "nothere.csv": ',
+        "profile CSV not found",
+    )
+    text = QUICK.replace("[analysis]", '[[track.defects]]\nkind = "csv"\npath = "gone.csv"\n\n[analysis]', 1)
+    assert_input_error(cli("validate", project(tmp_path, text)), 'track.defects[0].path = "gone.csv": ', "not found")
+
+
+@pytest.mark.parametrize("design", ["50.0", "30.5"])
+def test_design_settlement_outside_the_range_is_refused(tmp_path, design):
+    f = project(tmp_path, QUICK.replace("design_settlement_mm = 5.0", f"design_settlement_mm = {design}"))
+    needles = ("project.design_settlement_mm", f"value {float(design):g} mm", "line[0].settlement_range_mm = [0, 30]")
+    assert_input_error(cli("validate", f), *needles)
+    assert_input_error(inproc("check", f), *needles)
+
+
+def test_design_settlement_at_the_range_end_is_accepted(tmp_path):
+    f = project(tmp_path, QUICK.replace("design_settlement_mm = 5.0", "design_settlement_mm = 30.0"))
+    r = inproc("validate", f)
+    assert r.exit_code == 0, r.output
 
 
 # --- item 5: user mistakes are input errors, named, before any simulation -----------------------------------
@@ -332,3 +358,33 @@ def test_init_sets_the_name_and_keeps_comments(tmp_path):
 def test_validate_output_states_the_size(tmp_path):
     r = inproc("validate", project(tmp_path))
     assert r.exit_code == 0 and "about 4 runs" in r.stdout  # 1 group: d = 0, d_ref, 1 realization + 1 verification
+
+
+def test_init_help_and_readme_name_every_shipped_sample():
+    """Review item 22: the --sample help and the README list every shipped sample project."""
+    from settlecheck._resources import data_dir
+
+    names = sorted(p.stem for p in data_dir("samples").glob("*.toml"))
+    assert {"quick", "wuhan-guangzhou", "basis_spatial", "transition"} <= set(names)
+    help_text = " ".join(inproc("init", "--help").output.split())
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    row = next(ln for ln in readme.splitlines() if "settlecheck init DIR" in ln)
+    for n in names:
+        assert n in help_text and f"`{n}`" in row, n
+
+
+def test_rules_show_unknown_names_the_command_line():
+    r = inproc("rules", "show", "nonexist")
+    assert r.exit_code == 2 and "<command line>: rules show NAME: unknown rule set 'nonexist'" in r.output
+    assert "<inline>" not in r.output
+
+
+def test_dimensionless_limits_are_printed_without_a_unit_one():
+    """Review item 19: "limit <= 0.8", not "limit <= 0.8 1"; a limit with a unit keeps it."""
+    from settlecheck.report.junit import _unit
+
+    out = inproc("rules", "show", "tb10621-2014").output
+    assert re.search(r"limit <= 0\.8; index derailment_coefficient", out), out
+    assert not re.search(r"limit \S+ [\d.]+ 1;", out)
+    assert "limit <= 0.13 g;" in out
+    assert _unit("1") == "" and _unit("mm") == " mm"

@@ -163,6 +163,15 @@ def test_check_passes_and_writes_junit(report_dir, tmp_path):
     r = _check(report_dir / "quick.toml", "--junit", str(tmp_path / "j.xml"), "--json", str(tmp_path / "r.json"))
     assert r.exit_code == 0, r.output
     assert "RESULT: PASS" in r.output and "CN.TB10621.CB_AZ" in r.output
+    # the summary says what page 1 says: the admissible settlement, its governing check, lambda* of it (item 11)
+    vd = json.loads((tmp_path / "r.json").read_text())["verdict"]
+    adm = vd["admissible_settlement_mm"]
+    assert (
+        f"admissible settlement: {adm:.2f} mm, governed by the {vd['governed_by']} check {vd['governing_rule']}"
+        in r.output
+    )
+    assert f"margin factor lambda* = admissible / design = {adm / 5.0:.2f}" in r.output
+    assert "governing threshold" not in r.output
     suite = ET.parse(tmp_path / "j.xml").getroot()
     cases = suite.findall("testcase")
     assert int(suite.get("tests")) == len(cases) and int(suite.get("failures")) == 0
@@ -284,6 +293,16 @@ def test_cover_contents_and_numbered_figures_and_tables(report_dir):
     # cover sheet from the [report] keys
     assert doc.fields["document_number"] == "SC-T-0042" and doc.fields["revision"] == "C"
     assert doc.fields["date"] == res["generated"][:10]
+    # page 1 carries the conclusion of Section 1 (review item 12) and the time the report was written (item 20)
+    cover = html[html.index('id="cover"') : html.index("</section>", html.index('id="cover"'))]
+    vd = res["verdict"]
+    assert f'id="cover-verdict" data-mm="{vd["admissible_settlement_mm"]}"' in cover
+    assert (
+        f"Admissible settlement: {vd['admissible_settlement_mm']:.2f} mm, governed by the {vd['governed_by']}" in cover
+    )
+    assert (
+        vd["statement"] in cover and "Report written " in cover and f"from the results of {res['generated']}" in cover
+    )
     assert (doc.fields["prepared_by"], doc.fields["checked_by"], doc.fields["approved_by"]) == (
         "P. Preparer",
         "Q. Checker",
@@ -335,11 +354,12 @@ def test_report_sections_and_labels(report_dir):
     assert f"d* = {d_star:.4f} mm" in cap.group(1)
     assert re.search(r"governing channel, car \d+, (over the (front|rear) bogie|car-body centre)", cap.group(1))
     # rules: evidence labels, static rules without the dynamic processing text, print units
-    rows = dict(
-        re.findall(
-            r"<tr><td class=\"l\">([A-Z][A-Z0-9_.]+)</td>(.*?)</tr>", html[html.index('id="rules-table"') :], re.S
-        )
+    found = re.findall(
+        r"<tr><td class=\"l\">([A-Z][A-Z0-9_.<>wbr]+)</td>(.*?)</tr>", html[html.index('id="rules-table"') :], re.S
     )
+    # rule ids break only between their dot-separated tokens (review item 13): a <wbr> after every dot
+    assert found and all(raw.replace("<wbr>", "").count(".") == raw.count(".<wbr>") for raw, _ in found)
+    rows = {raw.replace("<wbr>", ""): row for raw, row in found}
     for r in res["rules"]:
         row = rows[r["rule_id"]]
         if r["evidence"] == "V":

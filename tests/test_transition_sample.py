@@ -75,3 +75,67 @@ def test_validate_refuses_a_support_mass_beyond_the_coupling_limit(tmp_path):
     r = CliRunner().invoke(main, ["validate", str(tmp_path / "p.toml")])
     assert r.exit_code == 2, r.output
     assert "analysis.dt_s" in r.output and "dt*sqrt(k/m) = 1.27 > 1" in r.output
+
+
+def test_report_tables_name_the_support_stacks_not_the_replaced_fastener():
+    """Review item 9: with track sections the provenance, model, damping and project text show the stacks (all
+    layer dampings, the caveat of the deck stack's source) and say the fastener gives the rail-seat spacing only."""
+    from settlecheck.report.context import provenance_rows
+    from settlecheck.report.sections import damping_assumptions, model_description, project_description
+
+    rp = project.load_project(SAMPLES / "transition.toml")
+    rows = provenance_rows(rp)
+    stacks = {r["id"]: r for r in rows if r["kind"] == "support stack"}
+    assert set(stacks) == {"ballasted_embankment_zhai2004", "sleeper_on_deck_zhai2004"}
+    deck = stacks["sleeper_on_deck_zhai2004"]["notes"]
+    assert "pad under sleeper on the deck 120 MN/m, 600 kN s/m" in deck and "rail pad 65 MN/m, 75 kN s/m" in deck
+    assert "not a value of the paper" in deck and "125.5 kg" in deck
+    fast = next(r for r in rows if r["kind"] == "fastener")
+    assert fast["notes"].startswith("Used for the rail-seat spacing only")
+    damping = {d["part"]: d["assumption"] for d in damping_assumptions(rp)}
+    assert not any(k.startswith("fastener") for k in damping)
+    assert "c = 600 kN s/m" in damping["support stack sleeper_on_deck_zhai2004"]
+    support = next(r for r in model_description(rp) if r["component"] == "rail supports")
+    assert "600 kN s/m" in support["data"] and "masses implicit" not in support["model"]
+    assert "60 MN/m" not in project_description(rp)["fastener"]
+
+
+def test_without_sections_the_fastener_rows_stay():
+    from settlecheck.report.context import provenance_rows
+    from settlecheck.report.sections import damping_assumptions
+
+    rp = project.load_project(SAMPLES / "quick.toml")
+    assert [r["kind"] for r in provenance_rows(rp)][:2] == ["rail", "fastener"]
+    assert not any(r["kind"] == "support stack" for r in provenance_rows(rp))
+    assert any(d["part"].startswith("fastener") for d in damping_assumptions(rp))
+
+
+def test_numerical_settings_list_spatial_keys_only_for_the_spatial_model_and_method_once():
+    """Review item 15: the vertical model's table has no spatial-only keys; ``method`` appears once, as run."""
+    from settlecheck.config.project import SPATIAL_ONLY_ANALYSIS_KEYS
+    from settlecheck.report.context import numerical_settings
+
+    vertical = project.load_project(SAMPLES / "quick.toml").project.analysis
+    rows = dict(numerical_settings(vertical, "superposition"))
+    assert [k for k, _ in numerical_settings(vertical, "superposition")].count("method") == 1
+    assert not set(SPATIAL_ONLY_ANALYSIS_KEYS) & set(rows) and "dt_s" in rows
+    assert rows["method"] == "superposition"
+    over = dict(numerical_settings(vertical, "brute-force"))["method"]
+    assert over == "brute-force (project file: superposition; set on the command line)"
+    spatial = project.load_project(SAMPLES / "basis_spatial.toml").project.analysis
+    assert set(SPATIAL_ONLY_ANALYSIS_KEYS) <= set(dict(numerical_settings(spatial, spatial.method)))
+
+
+def test_irregularity_figure_legend_fits_and_the_caption_names_the_spectrum():
+    """Review item 17: the legend column held "target tbt3352_vertical" and clipped it; the legend now says
+    "target spectrum" and the id is in the caption."""
+    import numpy as np
+
+    from settlecheck.excitation.irregularity import ProfileSample
+    from settlecheck.report import figures
+
+    rp = project.load_project(SAMPLES / "quick.toml")
+    x = np.arange(0.0, 600.0, 0.25)
+    z = 1e-3 * np.sin(2 * np.pi * x / 20.0)
+    svg = figures.irregularity_sample(ProfileSample(x0=0.0, dx=0.25, z=z), rp.spectrum, (2.0, 120.0), "t")
+    assert "target spectrum" in svg and f"target {rp.spectrum.id}" not in svg

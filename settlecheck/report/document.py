@@ -14,6 +14,7 @@ import numpy as np
 
 from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
+from settlecheck.study import timestamp
 from settlecheck.units import to_mm
 
 SECTIONS = (
@@ -165,7 +166,8 @@ def _excitation_figures(num, exc: dict | None, rp) -> list:
             exc_figs.append(
                 num.figure(
                     "irregularity",
-                    f"Vertical profile sample (seed {irr['seed']}) and its Welch PSD against the target spectrum over "
+                    f"Vertical profile sample (seed {irr['seed']}) and its Welch PSD against the target spectrum"
+                    f"{'' if rp.spectrum is None else ' ' + rp.spectrum.id} over "
                     f"{p.track.irregularity.band[0]:g}–{p.track.irregularity.band[1]:g} m; sample RMS "
                     f"{irr['sample_rms_mm']:.3f} mm, target {irr['target_rms_mm']:.3f} mm "
                     "(cf. Fig. 5 of the basis study).",
@@ -405,6 +407,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
             "document_number": rep.document_number,
             "revision": rep.revision,
             "date": generated[:10],
+            "report_written": timestamp(),
             "prepared_by": rep.prepared_by,
             "checked_by": rep.checked_by,
             "approved_by": rep.approved_by,
