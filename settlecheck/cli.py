@@ -197,8 +197,8 @@ def rules_show(name):
         flag = ""
         if r.index in SPATIAL_INDICES:
             flag = '  [not evaluated: needs the spatial model, [analysis] model = "spatial"]'
-        elif r.index in NEEDS_SPATIAL:
-            flag = "  [not evaluated: needs the spatial model]"
+        elif r.index in NEEDS_SPATIAL:  # neither model has girder torsion (track twist)
+            flag = "  [not evaluated: needs girder torsion or a settlement that differs across the track]"
         elif r.index in NEEDS_STATIC_ZK:
             flag = "  [not evaluated: needs a static ZK-load analysis]"
         click.echo(f"{r.id}: {r.title}{flag}")
@@ -532,7 +532,7 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
         if v["kind"] in ("contact-loss", "speed-above-validated", "design-from-full-runs"):
             click.echo(f"{'FAIL' if v['fails'] else 'note'}: {v['case']}: {v['detail']}")
     if dc["not_evaluated"]:
-        click.echo(f"not evaluated (need the spatial model or a static ZK analysis): {', '.join(dc['not_evaluated'])}")
+        click.echo(f"not evaluated by this model (reasons: report, criteria table): {', '.join(dc['not_evaluated'])}")
     click.echo("RESULT: " + ("PASS" if verdict.passed else "FAIL"))
     sys.exit(EXIT_PASS if verdict.passed else EXIT_RULE_FAILS)
 

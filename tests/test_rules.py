@@ -353,4 +353,6 @@ def test_rules_commands():
     assert r.exit_code == 0
     assert "CN.TB10621.CB_AZ" in r.output and "limit <= 0.13 g" in r.output and "evidence R" in r.output
     assert "not evaluated: needs the spatial model" in r.output
+    twist = next(line for line in r.output.splitlines() if line.startswith("CN.TB10621.TWIST"))
+    assert "girder torsion" in twist  # neither model evaluates track twist
     assert CliRunner().invoke(main, ["rules", "show", "tb1062"]).exit_code == 2

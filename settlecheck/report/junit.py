@@ -57,7 +57,7 @@ def junit_xml(results: dict) -> str:
         case = ET.SubElement(suite, "testcase", classname="not-evaluated", name=rid)
         n += 1
         skip += 1
-        ET.SubElement(case, "skipped", message="needs the spatial model or a static ZK analysis")
+        ET.SubElement(case, "skipped", message="not evaluated by this model (reasons: report, criteria table)")
     suite.set("tests", str(n))
     suite.set("failures", str(fail))
     suite.set("errors", "0")
