@@ -79,3 +79,37 @@ def test_slp_switch_falls_back_without_the_setting(monkeypatch):
     monkeypatch.delattr(cfg, "SLP_VECTORIZE")
     with slp_vectorize() as on:
         assert on is False
+
+
+def test_lane_switch_turns_the_loop_vectoriser_off_for_lanes_only():
+    import numba.core.config as cfg
+
+    before = cfg.LOOP_VECTORIZE
+    with slp_vectorize(1):
+        assert cfg.LOOP_VECTORIZE == 1 and cfg.SLP_VECTORIZE == 1
+    with slp_vectorize(8):
+        assert cfg.LOOP_VECTORIZE == 0 and cfg.SLP_VECTORIZE == 1
+    assert cfg.LOOP_VECTORIZE == before
+
+
+def test_eight_lane_rail_step_packs_lanes_without_gathers():
+    """The rail step of 8 lanes compiles to contiguous vector loads: a gather (the loop vectoriser packing rows
+    instead of lanes) made the mass product two to eight times slower."""
+    from settlecheck._kernels import jit_noalias
+    from settlecheck._kernels.coupled import banded_ldl_factor, newmark_coefficients, rail_free_step
+
+    step = jit_noalias(rail_free_step.py_func, cache=False)  # uncached, so that its code can be inspected
+    n_lanes, n = 8, 64
+    band = np.zeros((4, n))
+    band[0] = 4.0
+    band[1, :-1] = -1.0
+    lower, dinv = np.zeros((4, n)), np.zeros(n)
+    assert banded_ldl_factor(band, lower, dinv) == 0
+    mass = np.abs(band) * 0.1
+    nm = newmark_coefficients(2e-4, 0.505, 0.25250625)
+    u = np.linspace(0, 1, n * n_lanes)
+    y = np.zeros(n * n_lanes)
+    with slp_vectorize(n_lanes):
+        step((0,) * n_lanes, (lower, dinv, mass), nm, u, u.copy(), u.copy(), np.zeros_like(u), y, np.zeros_like(u))
+    asm = step.inspect_asm(step.signatures[0])
+    assert "vgather" not in asm and "vpgather" not in asm

@@ -44,7 +44,7 @@ def test_rail_newmark_step_equals_dense_solve(epb):
     f_and_damping = f + c @ (2 / dt * u + ud)  # the caller supplies the (sparse) damping term
     nm = newmark_coefficients(dt, 0.5, 0.25)
     rail_free_step((0,), (lower, dinv, win.mass), nm, u, ud, udd, np.zeros_like(u), y, f_and_damping)
-    rail_update(u, ud, udd, y, dt, 0.5, nm)
+    rail_update((0,), u, ud, udd, y, dt, 0.5, nm)
     assert np.max(np.abs(u - expect)) < 1e-12 * np.max(np.abs(expect))
 
 

@@ -79,18 +79,25 @@ def jit_noalias(fn, cache: bool = True):
 
 
 @contextlib.contextmanager
-def slp_vectorize():
+def slp_vectorize(n_lanes: int = 1):
     """Compile the kernels called inside this block with LLVM's SLP (superword-level parallelism) vectoriser
     on: it packs the unrolled lane loops of the lane kernels into vector instructions. Off by default in numba
-    (``NUMBA_SLP_VECTORIZE``); it only changes how code is compiled, not what it computes. Falls back to a
-    no-op where numba has no such setting."""
+    (``NUMBA_SLP_VECTORIZE``).
+
+    With ``n_lanes`` > 1 the loop vectoriser is off as well: it would vectorise the row loops of the lane
+    stages across rows, with shuffles or gathers that cost two to eight times the SLP code (measured on the
+    8-lane contact correction and mass product); every lane-kernel loop is written as rows x lanes, so the SLP
+    vectoriser covers them all. Every stage specialises on the lane tuple, so the code of one lane count does
+    not depend on which lane count was compiled first. Only how code is compiled changes, not what it
+    computes. Falls back to a no-op where numba has no such settings."""
     cfg = numba.core.config
-    if not hasattr(cfg, "SLP_VECTORIZE"):
+    if not hasattr(cfg, "SLP_VECTORIZE") or not hasattr(cfg, "LOOP_VECTORIZE"):
         yield False
         return
-    old = cfg.SLP_VECTORIZE
+    old = cfg.SLP_VECTORIZE, cfg.LOOP_VECTORIZE
     cfg.SLP_VECTORIZE = 1
+    cfg.LOOP_VECTORIZE = 1 if n_lanes == 1 else 0
     try:
         yield True
     finally:
-        cfg.SLP_VECTORIZE = old
+        cfg.SLP_VECTORIZE, cfg.LOOP_VECTORIZE = old

@@ -120,28 +120,86 @@ def _mass_row(i, n, w, m_band, lane, n_lanes):
 
 
 @jit_noalias
+def _periodic_rhs(lanes, j, mass, w, fext, y):
+    """RHS rows 2j (w) and 2j + 1 (theta) of the rail step, (M w)_i + fext_i, with the periodic mass band of
+    the window interior; ``mass`` = (w row: diagonal, theta left, theta right, w neighbours, theta at +3;
+    theta row: diagonal, w left, theta neighbours, w right). Row offsets are formed outside the lane loops,
+    so each operand is a contiguous run of lanes."""
+    n_lanes = len(lanes)
+    mw0, mw_tl, mw_tr, mw_w, mw_tr3, mt0, mt_wl, mt_t, mt_wr = mass
+    r = 2 * j * n_lanes
+    rm2, rm1, rp1, rp2, rp3 = r - 2 * n_lanes, r - n_lanes, r + n_lanes, r + 2 * n_lanes, r + 3 * n_lanes
+    for lane in range(n_lanes):
+        y[_U(r + lane)] = (
+            mw0 * w[_U(r + lane)]
+            + mw_w * (w[_U(rm2 + lane)] + w[_U(rp2 + lane)])
+            + mw_tl * w[_U(rm1 + lane)]
+            + mw_tr * w[_U(rp1 + lane)]
+            + mw_tr3 * w[_U(rp3 + lane)]
+            + fext[_U(r + lane)]
+        )
+    for lane in range(n_lanes):
+        y[_U(rp1 + lane)] = (
+            mt0 * w[_U(rp1 + lane)]
+            + mt_t * (w[_U(rm1 + lane)] + w[_U(rp3 + lane)])
+            + mt_wl * w[_U(rm2 + lane)]
+            + mt_wr * w[_U(rp2 + lane)]
+            + mw_tr * w[_U(r + lane)]
+            + fext[_U(rp1 + lane)]
+        )
+
+
+@jit_noalias
+def _predictor_rows(lanes, first, stop, a0, a2, a3, u, ud, udd, w):
+    """Newmark predictor w = a0 u + a2 ud + a3 udd of rows ``first`` .. ``stop`` - 1, every lane."""
+    n_lanes = len(lanes)
+    for i in range(first, stop):
+        r = i * n_lanes
+        for lane in range(n_lanes):
+            k = _U(r + lane)
+            w[k] = a0 * u[k] + a2 * ud[k] + a3 * udd[k]
+
+
+@jit_noalias
+def _forward_row(lanes, i, l1, l2, l3, y):
+    """Forward substitution of row ``i`` >= 3 of L z = rhs on every lane, in place."""
+    n_lanes = len(lanes)
+    e1, e2, e3 = l1[i], l2[i], l3[i]
+    r = i * n_lanes
+    rm3, rm2, rm1 = r - 3 * n_lanes, r - 2 * n_lanes, r - n_lanes
+    for lane in range(n_lanes):
+        y[_U(r + lane)] = y[_U(r + lane)] - e3 * y[_U(rm3 + lane)] - e2 * y[_U(rm2 + lane)] - e1 * y[_U(rm1 + lane)]
+
+
+@jit_noalias
 def shift_window(lanes, u, ud, udd, shift_dofs):
     """Shift the rail state by ``shift_dofs`` DOFs towards the rear; the entering nodes start at rest."""
     n_lanes = len(lanes)
-    ns = shift_dofs * n_lanes
-    n = u.shape[0]
-    for i in range(n - ns):
-        u[i] = u[i + ns]
-        ud[i] = ud[i + ns]
-        udd[i] = udd[i + ns]
-    for i in range(n - ns, n):
+    n = u.shape[0] // n_lanes
+    for i in range(n - shift_dofs):
+        r = i * n_lanes
+        s = (i + shift_dofs) * n_lanes
+        for lane in range(n_lanes):
+            u[_U(r + lane)] = u[_U(s + lane)]
+            ud[_U(r + lane)] = ud[_U(s + lane)]
+            udd[_U(r + lane)] = udd[_U(s + lane)]
+    for i in range((n - shift_dofs) * n_lanes, n * n_lanes):
         u[i] = 0.0
         ud[i] = 0.0
         udd[i] = 0.0
 
 
 @jit_noalias
-def zhai_predict(x, v, a, a_prev, psi, dt, x_new, v_new):
-    """Zhai's explicit predictor (docs/theory.md, 'Time integration'), elementwise on flat arrays:
-    X+ = X + V dt + (1/2 + psi) A dt^2 - psi A- dt^2, V+ = V + (1 + psi) A dt - psi A- dt."""
-    for i in range(x.shape[0]):
-        x_new[i] = x[i] + v[i] * dt + ((0.5 + psi) * a[i] - psi * a_prev[i]) * dt * dt
-        v_new[i] = v[i] + ((1.0 + psi) * a[i] - psi * a_prev[i]) * dt
+def zhai_predict(lanes, x, v, a, a_prev, psi, dt, x_new, v_new):
+    """Zhai's explicit predictor (docs/theory.md, 'Time integration'), elementwise on flat arrays of rows of
+    ``len(lanes)``: X+ = X + V dt + (1/2 + psi) A dt^2 - psi A- dt^2, V+ = V + (1 + psi) A dt - psi A- dt."""
+    n_lanes = len(lanes)
+    for i in range(x.shape[0] // n_lanes):
+        r = i * n_lanes
+        for lane in range(n_lanes):
+            k = _U(r + lane)
+            x_new[k] = x[k] + v[k] * dt + ((0.5 + psi) * a[k] - psi * a_prev[k]) * dt * dt
+            v_new[k] = v[k] + ((1.0 + psi) * a[k] - psi * a_prev[k]) * dt
 
 
 @jit_noalias
@@ -211,57 +269,59 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
     lower, dinv, m_band = rail_factor[0], rail_factor[1], rail_factor[2]
     n = lower.shape[1]
     a0, a2, a3 = nm[0], nm[2], nm[3]
-    for i in range(n * n_lanes):
-        w[i] = a0 * u[i] + a2 * ud[i] + a3 * udd[i]
-    # RHS: end nodes generic, interior nodes with the periodic coefficients of node 1
-    for i in (0, 1, n - 2, n - 1):
-        for lane in range(n_lanes):
-            y[i * n_lanes + lane] = _mass_row(i, n, w, m_band, lane, n_lanes) + fext[i * n_lanes + lane]
-    mw0, mw_tl, mw_tr, mw_w, mw_tr3 = m_band[0, 2], m_band[1, 1], m_band[1, 2], m_band[2, 2], m_band[3, 2]
-    mt0, mt_wl, mt_t, mt_wr = m_band[0, 3], m_band[3, 0], m_band[2, 3], m_band[1, 3]
-    for j in range(1, n // 2 - 1):
-        i = 2 * j * n_lanes
-        for lane in range(n_lanes):
-            r = i + lane
-            y[_U(r)] = (
-                mw0 * w[_U(r)]
-                + mw_w * (w[_U(r - 2 * n_lanes)] + w[_U(r + 2 * n_lanes)])
-                + mw_tl * w[_U(r - n_lanes)]
-                + mw_tr * w[_U(r + n_lanes)]
-                + mw_tr3 * w[_U(r + 3 * n_lanes)]
-                + fext[_U(r)]
-            )
-        for lane in range(n_lanes):
-            r1 = i + n_lanes + lane
-            y[_U(r1)] = (
-                mt0 * w[_U(r1)]
-                + mt_t * (w[_U(r1 - 2 * n_lanes)] + w[_U(r1 + 2 * n_lanes)])
-                + mt_wl * w[_U(r1 - 3 * n_lanes)]
-                + mt_wr * w[_U(r1 + n_lanes)]
-                + mw_tr * w[_U(r1 - n_lanes)]
-                + fext[_U(r1)]
-            )
-    # forward substitution L z = rhs
+    mass = (
+        m_band[0, 2],
+        m_band[1, 1],
+        m_band[1, 2],
+        m_band[2, 2],
+        m_band[3, 2],
+        m_band[0, 3],
+        m_band[3, 0],
+        m_band[2, 3],
+        m_band[1, 3],
+    )
     l1, l2, l3 = lower[1], lower[2], lower[3]
-    for i in range(1, min(3, n)):
-        for d in range(1, i + 1):
-            for lane in range(n_lanes):
-                y[i * n_lanes + lane] -= lower[d, i] * y[(i - d) * n_lanes + lane]
     if n_lanes == 1:
+        # separate passes: none has a recurrence over the rows, so LLVM's loop vectoriser packs nodes
+        for i in range(n):
+            w[i] = a0 * u[i] + a2 * ud[i] + a3 * udd[i]
+        for i in (0, 1, n - 2, n - 1):
+            y[i] = _mass_row(i, n, w, m_band, 0, 1) + fext[i]
+        for j in range(1, n // 2 - 1):
+            _periodic_rhs(lanes, j, mass, w, fext, y)
+        for i in range(1, 3):
+            for d in range(1, i + 1):
+                y[i] -= lower[d, i] * y[i - d]
+        # forward substitution L z = rhs, the previous rows in registers (one multiply-add on the critical path)
         p1, p2, p3 = y[2], y[1], y[0]
         for i in range(3, n):
             cur = y[i] - l3[i] * p3 - l2[i] * p2 - l1[i] * p1
             y[i] = cur
             p3, p2, p1 = p2, p1, cur
     else:
-        for i in range(3, n):
-            e1, e2, e3 = l1[i], l2[i], l3[i]
-            r = i * n_lanes
+        # one streaming pass over the nodes: the predictor w of node j + 1, the RHS of node j, its forward
+        # substitution. The recurrence keeps the loop vectoriser off the node loop (it would gather across
+        # rows), the SLP vectoriser packs the lanes, and each row is read from memory once.
+        _predictor_rows(lanes, 0, 4, a0, a2, a3, u, ud, udd, w)
+        for i in (0, 1):
             for lane in range(n_lanes):
-                k = r + lane
-                y[_U(k)] = (
-                    y[_U(k)] - e3 * y[_U(k - 3 * n_lanes)] - e2 * y[_U(k - 2 * n_lanes)] - e1 * y[_U(k - n_lanes)]
-                )
+                y[i * n_lanes + lane] = _mass_row(i, n, w, m_band, lane, n_lanes) + fext[i * n_lanes + lane]
+        _predictor_rows(lanes, 4, 6, a0, a2, a3, u, ud, udd, w)
+        _periodic_rhs(lanes, 1, mass, w, fext, y)
+        for i in range(1, 3):
+            for d in range(1, i + 1):
+                for lane in range(n_lanes):
+                    y[i * n_lanes + lane] -= lower[d, i] * y[(i - d) * n_lanes + lane]
+        _forward_row(lanes, 3, l1, l2, l3, y)
+        for j in range(2, n // 2 - 1):
+            _predictor_rows(lanes, 2 * j + 2, 2 * j + 4, a0, a2, a3, u, ud, udd, w)
+            _periodic_rhs(lanes, j, mass, w, fext, y)
+            _forward_row(lanes, 2 * j, l1, l2, l3, y)
+            _forward_row(lanes, 2 * j + 1, l1, l2, l3, y)
+        for i in (n - 2, n - 1):
+            for lane in range(n_lanes):
+                y[i * n_lanes + lane] = _mass_row(i, n, w, m_band, lane, n_lanes) + fext[i * n_lanes + lane]
+            _forward_row(lanes, i, l1, l2, l3, y)
     # diagonal and back substitution L^T x = D^-1 z
     for i in range(n - 1, n - 4, -1):
         for lane in range(n_lanes):
@@ -288,15 +348,19 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
 
 
 @jit_noalias
-def rail_update(u, ud, udd, y, dt, gamma, nm):
-    """Newmark state update from the new displacement ``y``, in place (flat arrays, any lane layout)."""
+def rail_update(lanes, u, ud, udd, y, dt, gamma, nm):
+    """Newmark state update from the new displacement ``y``, in place (flat arrays of rows of ``len(lanes)``)."""
+    n_lanes = len(lanes)
     a0, a2, a3 = nm[0], nm[2], nm[3]
-    for i in range(u.shape[0]):
-        x = y[i]
-        a_new = a0 * (x - u[i]) - a2 * ud[i] - a3 * udd[i]
-        ud[i] += dt * ((1.0 - gamma) * udd[i] + gamma * a_new)
-        udd[i] = a_new
-        u[i] = x
+    for i in range(u.shape[0] // n_lanes):
+        r = i * n_lanes
+        for lane in range(n_lanes):
+            k = _U(r + lane)
+            x = y[k]
+            a_new = a0 * (x - u[k]) - a2 * ud[k] - a3 * udd[k]
+            ud[k] += dt * ((1.0 - gamma) * udd[k] + gamma * a_new)
+            udd[k] = a_new
+            u[k] = x
 
 
 @jit_noalias
@@ -337,7 +401,7 @@ def _hertz_newton(d0, gc, gh, p_warm, p_ref):
 
 
 @jit_noalias
-def _hertz_newton_lanes(n_lanes, work, gc, gh, tol):
+def _hertz_newton_lanes(lanes, work, gc, gh, tol):
     """Contact force P solving P = H(d0 - gc P), H(delta) = (delta/G) sqrt(delta/G) for delta > 0, on every
     lane [N] (docs/theory.md, 'Wheel–rail contact').
 
@@ -347,7 +411,7 @@ def _hertz_newton_lanes(n_lanes, work, gc, gh, tol):
     branch-free over the lanes; a lane stops (keeps its value) once its update is below ``tol``, so its
     result does not depend on the other lanes.
     """
-    nl = n_lanes
+    nl = len(lanes)
     for lane in range(nl):
         tt = max(work[lane], 0.0) / gh
         hi = tt * math.sqrt(tt)
@@ -402,7 +466,7 @@ def wheel_rail_contact(
             pl[lane] -= _interp_lane(r_grid, r_x0, r_dx, xw, lane, n_lanes)
             # warm start: linear extrapolation of the last two steps' forces
             pl[2 * n_lanes + lane] = 2.0 * force[fw] - force_prev[fw]
-        _hertz_newton_lanes(n_lanes, pl, gc, hertz_g[w], 1e-10 * p_static[w])
+        _hertz_newton_lanes(lanes, pl, gc, hertz_g[w], 1e-10 * p_static[w])
         any_load = False
         for lane in range(n_lanes):
             fw = w * n_lanes + lane
@@ -909,8 +973,8 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             fail[0] = step
             return STATUS_WINDOW
         psi = 0.5 if step > 0 else 0.0
-        zhai_predict(x_veh, v_veh, acc, acc_prev, psi, dt, x_new, v_new)
-        zhai_predict(q, qd, qdd, qdd_prev, psi, dt, q_new, qd_new)
+        zhai_predict(lanes, x_veh, v_veh, acc, acc_prev, psi, dt, x_new, v_new)
+        zhai_predict(lanes, q, qd, qdd, qdd_prev, psi, dt, q_new, qd_new)
         w_out = wheel_shape_functions(x_lead, x0, wheel_offset, elem_len, n, resp_half, elem, shp)
         if w_out >= 0:
             fail[0] = step
@@ -963,7 +1027,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         if status != STATUS_OK:
             fail[0] = step
             return status
-        rail_update(u, ud, udd, y, dt, gamma, nm)
+        rail_update(lanes, u, ud, udd, y, dt, gamma, nm)
         qdd_prev[:] = qdd
         if layered:
             support_girder_accelerations(

@@ -46,6 +46,8 @@ from settlecheck._kernels.coupled import (
 
 RAILS = (0, 0)
 """Lane tuple of the rail helpers: two lanes, the left (0) and the right (1) rail."""
+ONE_LANE = (0,)
+"""Lane tuple of the elementwise helpers on arrays without lanes (the cars, the girder modes)."""
 SIDE_COLUMNS = 6
 """Contact table columns per side: rolling radius [m], cos and sin of the contact angle [-], Hertz constant G
 [m/N^(2/3)], f11 / N^(2/3) and f22 / N^(2/3) [N^(1/3)] (Kalker coefficients at the unit-load patch)."""
@@ -548,8 +550,8 @@ def spatial_kernel(vehicle, contact, rail_z, rail_y, girders, ground, excitation
             fail[0] = step
             return STATUS_WINDOW
         psi = 0.5 if step > 0 else 0.0
-        zhai_predict(x_veh, v_veh, acc, acc_prev, psi, dt, x_new, v_new)
-        zhai_predict(q, qd, qdd, qdd_prev, psi, dt, q_new, qd_new)
+        zhai_predict(ONE_LANE, x_veh, v_veh, acc, acc_prev, psi, dt, x_new, v_new)
+        zhai_predict(ONE_LANE, q, qd, qdd, qdd_prev, psi, dt, q_new, qd_new)
         if mx_b.shape[1] > 0:
             maxwell_update(vehicle, v_veh, v_new, smx, dt)
         w_out = wheel_shape_functions(x_lead, x0, wheel_offset, elem_len, n, half, elem, shp)
@@ -582,8 +584,8 @@ def spatial_kernel(vehicle, contact, rail_z, rail_y, girders, ground, excitation
             fail[0] = step
             fail[1] = w_bad
             return st
-        rail_update(uz, udz, uddz, yz, dt, gamma, nm)
-        rail_update(uy, udy, uddy, yy, dt, gamma, nm)
+        rail_update(RAILS, uz, udz, uddz, yz, dt, gamma, nm)
+        rail_update(RAILS, uy, udy, uddy, yy, dt, gamma, nm)
         qdd_prev[:] = qdd
         girder_accelerations(
             RAILS, girders, fast0, shift_dofs, k_pz, c_pz, uz, udz, zb, zbd, q_new, qd_new, modal_f, qdd

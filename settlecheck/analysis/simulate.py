@@ -401,7 +401,7 @@ def run_lanes(
             np.zeros(z_sup.size * n_lanes),
         )
         excitation = (prof.ravel(), float(profile_x0), float(profile_dx))
-        with slp_vectorize():
+        with slp_vectorize(n_lanes):
             status = simulate_kernel(
                 (0,) * n_lanes, vehicle, rail_factor, girders, excitation, motion, state, outputs, fail, supports_k
             )

@@ -167,7 +167,7 @@ def _time_domain_receptance(stack, f_hz, dt=1e-4, epb=2, n_bays=200, gamma=0.505
         support_step((0,), girders, supports, 0, sd, kp, cp, nm, dt, u, ud, udd, q, q, zb, zbd, fext)
         fext[load] += math.sin(w * ts)
         rail_free_step((0,), (lower, dinv, win.mass), nm, u, ud, udd, wb, y, fext)
-        rail_update(u, ud, udd, y, dt, gamma, nm)
+        rail_update((0,), u, ud, udd, y, dt, gamma, nm)
         hist[s] = u[load]
     m = t > t[-1] - 20 / f_hz
     c = np.linalg.lstsq(np.stack([np.sin(w * t[m]), np.cos(w * t[m])], 1), hist[m], rcond=None)[0]
