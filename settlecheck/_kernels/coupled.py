@@ -172,6 +172,19 @@ def _forward_row(lanes, i, l1, l2, l3, y):
 
 
 @jit_noalias
+def _back_row(lanes, i, dinv, l1, l2, l3, y):
+    """Diagonal scaling and back substitution of row ``i`` <= n - 4 of L^T x = D^-1 z on every lane, in place."""
+    n_lanes = len(lanes)
+    di, e1, e2, e3 = dinv[i], l1[i + 1], l2[i + 2], l3[i + 3]
+    r = i * n_lanes
+    rp1, rp2, rp3 = r + n_lanes, r + 2 * n_lanes, r + 3 * n_lanes
+    for lane in range(n_lanes):
+        y[_U(r + lane)] = (
+            y[_U(r + lane)] * di - e3 * y[_U(rp3 + lane)] - e2 * y[_U(rp2 + lane)] - e1 * y[_U(rp1 + lane)]
+        )
+
+
+@jit_noalias
 def shift_window(lanes, u, ud, udd, shift_dofs):
     """Shift the rail state by ``shift_dofs`` DOFs towards the rear; the entering nodes start at rest."""
     n_lanes = len(lanes)
@@ -337,14 +350,18 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
             y[i] = cur
             p3, p2, p1 = p2, p1, cur
     else:
-        for i in range(n - 4, -1, -1):
-            di, e1, e2, e3 = dinv[i], l1[i + 1], l2[i + 2], l3[i + 3]
-            r = i * n_lanes
-            for lane in range(n_lanes):
-                k = r + lane
-                y[_U(k)] = (
-                    y[_U(k)] * di - e3 * y[_U(k + 3 * n_lanes)] - e2 * y[_U(k + 2 * n_lanes)] - e1 * y[_U(k + n_lanes)]
-                )
+        # four rows an iteration: within one iteration the compiler forwards each new row to the next in
+        # registers, so only every fourth row's dependence goes through memory (a store-to-load round trip)
+        i = n - 4
+        while i >= 3:
+            _back_row(lanes, i, dinv, l1, l2, l3, y)
+            _back_row(lanes, i - 1, dinv, l1, l2, l3, y)
+            _back_row(lanes, i - 2, dinv, l1, l2, l3, y)
+            _back_row(lanes, i - 3, dinv, l1, l2, l3, y)
+            i -= 4
+        while i >= 0:
+            _back_row(lanes, i, dinv, l1, l2, l3, y)
+            i -= 1
 
 
 @jit_noalias

@@ -141,27 +141,32 @@ def select_zone(res, values: np.ndarray, channel: str, zone, location: str = "bo
     return sig[mask], np.nonzero(mask)[1]
 
 
-def zone_samples(res, channel: str, zone, filt: FilterSpec = FilterSpec(), location: str = "bogie"):
+def zone_samples(res, channel: str, zone, filt: FilterSpec = FilterSpec(), location: str = "bogie", keep: str = "all"):
     """(samples, columns) of the filtered ``channel`` inside the evaluation zone (see :func:`select_zone`),
-    in the channel's unit. A superposed result selects r0 and g once and returns r0 + d g of the selection."""
+    in the channel's unit. A superposed result selects r0 and g once and returns r0 + d g of the selection.
+
+    ``keep`` = "max" or "maxabs" says the caller reads only the largest value or magnitude: a superposed
+    result may then return just the samples that can hold it (exact pruning); "all" returns every sample.
+    """
     own = getattr(res, "zone_samples", None)
     if own is not None:
-        return own(channel, zone, filt, location)
+        return own(channel, zone, filt, location, keep)
     return select_zone(res, filtered(res, channel, filt), channel, zone, location)
 
 
 def carbody_acceleration(res, zone, location: str = "bogie", filt: FilterSpec = FilterSpec()) -> float:
     """Peak |a_z| of the car-body floor over the evaluation zone [m/s^2]."""
-    sig, _ = zone_samples(res, "carbody_acc", zone, filt, location)
+    sig, _ = zone_samples(res, "carbody_acc", zone, filt, location, keep="maxabs")
     return float(np.max(np.abs(sig), initial=0.0))
 
 
-def unloading_samples(res, zone, filt: FilterSpec = FilterSpec()) -> np.ndarray:
+def unloading_samples(res, zone, filt: FilterSpec = FilterSpec(), keep: str = "all") -> np.ndarray:
     """(P0 - P) / P0 of every wheel-force sample inside the evaluation zone [-]. A superposed result gives
-    it as one affine combination (the ratio is affine in P, so it is r0's ratio plus d times g's)."""
+    it as one affine combination (the ratio is affine in P, so it is r0's ratio plus d times g's); ``keep``
+    as in :func:`zone_samples`."""
     own = getattr(res, "unloading_samples", None)
     if own is not None:
-        return own(zone, filt)
+        return own(zone, filt, keep)
     p, wheel = zone_samples(res, "wheel_force", zone, filt)
     p0 = res.static_load[wheel]
     return (p0 - p) / p0
@@ -169,12 +174,12 @@ def unloading_samples(res, zone, filt: FilterSpec = FilterSpec()) -> np.ndarray:
 
 def wheel_unloading_rate(res, zone, filt: FilterSpec = FilterSpec()) -> float:
     """max over wheels and time of (P0 - P(t)) / P0, positive part only (static-load form) [-]."""
-    return float(max(0.0, np.max(unloading_samples(res, zone, filt), initial=0.0)))
+    return float(max(0.0, np.max(unloading_samples(res, zone, filt, keep="max"), initial=0.0)))
 
 
 def wheel_rail_force(res, zone, filt: FilterSpec = FilterSpec()) -> float:
     """Peak wheel-rail vertical force P(t) over the zone [N]."""
-    p, _ = zone_samples(res, "wheel_force", zone, filt)
+    p, _ = zone_samples(res, "wheel_force", zone, filt, keep="max")
     return float(np.max(p, initial=0.0))
 
 

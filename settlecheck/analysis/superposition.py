@@ -22,9 +22,12 @@ class UnitResponse(dict):
     """g(t) per channel [channel unit per m of settlement], with a cache of filtered channels and zone masks
     shared by every :class:`Combined` built on it (so filters run once per channel, not once per d)."""
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args, settlement_range: tuple[float, float] | None = None, **kwargs):
         super().__init__(*args, **kwargs)
         self.cache: dict = {}
+        self.settlement_range = settlement_range
+        """[d_lo, d_hi] [m] the peak indices are evaluated on: inside it they read only the samples that can hold
+        the peak (:meth:`peak_candidates`); None reads every sample."""
 
     def filtered_pair(self, base: SimulationResult, channel: str, spec) -> tuple[np.ndarray, np.ndarray]:
         """(filter(r0), filter(g)) of ``channel`` under ``spec`` for the base run ``base``."""
@@ -46,6 +49,35 @@ class UnitResponse(dict):
             self.cache[key] = (base, (a, b, cols))
         return self.cache[key][1]
 
+    def peak_candidates(self, key: tuple, a: np.ndarray, b: np.ndarray, d: float, keep: str) -> np.ndarray | None:
+        """Indices of the samples of a + d b that can hold its peak (``keep`` "max": the largest value,
+        "maxabs": the largest magnitude) for any settlement in the piece of :attr:`settlement_range` holding d,
+        or None (d outside the range, or pruning off).
+
+        On an interval [d0, d1] every sample is a line in d, so its value lies between its values at the
+        ends: ub_k (the larger, or the larger magnitude) bounds it from above, lb_k (the smaller; for a
+        magnitude, 0 if the line changes sign) from below. The peak is at least LB = max_k lb_k everywhere on
+        the interval, so a sample with ub_k < LB never holds it: the pruning is exact. It is made once over the
+        whole range and then, on the samples left, over each of :data:`PEAK_PIECES` pieces. A relative slack of
+        1e-9 keeps samples whose bound rounds a few ulp below LB.
+        """
+        if self.settlement_range is None or keep not in ("max", "maxabs"):
+            return None
+        lo, hi = self.settlement_range
+        if not (lo <= d <= hi) or hi <= lo:
+            return None
+        whole = ("peak", key, keep, -1)
+        if whole not in self.cache:
+            self.cache[whole] = (None, _peak_cut(a, b, lo, hi, keep))
+        piece = min(int((d - lo) / (hi - lo) * PEAK_PIECES), PEAK_PIECES - 1)
+        part = ("peak", key, keep, piece)
+        if part not in self.cache:
+            idx = self.cache[whole][1]
+            d0 = lo + (hi - lo) * piece / PEAK_PIECES
+            d1 = lo + (hi - lo) * (piece + 1) / PEAK_PIECES
+            self.cache[part] = (None, idx[_peak_cut(a[idx], b[idx], d0, d1, keep)])
+        return self.cache[part][1]
+
     def unloading_pair(self, base: SimulationResult, zone, spec) -> tuple[np.ndarray, np.ndarray]:
         """((P0 - P_r0) / P0, -P_g / P0) of the wheel-force samples inside the zone, computed once per base run."""
         key = ("unloading", id(base), tuple(zone), spec)
@@ -63,10 +95,36 @@ class UnitResponse(dict):
         return self.cache[key][1]
 
 
-def unit_response(smooth_ref: SimulationResult, smooth_zero: SimulationResult, d_ref: float) -> UnitResponse:
-    """g(t) per channel [channel unit per m of settlement]."""
+def _peak_cut(a: np.ndarray, b: np.ndarray, d0: float, d1: float, keep: str) -> np.ndarray:
+    """Indices of the lines a + d b that can hold the peak ("max" or "maxabs") somewhere on [d0, d1] (see
+    :meth:`UnitResponse.peak_candidates`)."""
+    v0, v1 = a + d0 * b, a + d1 * b
+    if keep == "maxabs":
+        ub = np.maximum(np.abs(v0), np.abs(v1))
+        lb = np.where(np.signbit(v0) == np.signbit(v1), np.minimum(np.abs(v0), np.abs(v1)), 0.0)
+    else:
+        ub, lb = np.maximum(v0, v1), np.minimum(v0, v1)
+    bound = float(np.max(lb, initial=-np.inf))
+    return np.nonzero(ub >= bound - 1e-9 * abs(bound))[0]
+
+
+PEAK_PIECES = 4
+"""Pieces of the settlement range with their own peak candidates (:meth:`UnitResponse.peak_candidates`) [-]."""
+
+
+def unit_response(
+    smooth_ref: SimulationResult,
+    smooth_zero: SimulationResult,
+    d_ref: float,
+    settlement_range: tuple[float, float] | None = None,
+) -> UnitResponse:
+    """g(t) per channel [channel unit per m of settlement]; ``settlement_range`` [m] turns on the exact peak
+    pruning of :meth:`UnitResponse.peak_candidates` for settlements inside it."""
     chans = CHANNELS + tuple(c for c in LATERAL_CHANNELS if hasattr(smooth_ref, c))
-    return UnitResponse({c: (getattr(smooth_ref, c) - getattr(smooth_zero, c)) / d_ref for c in chans})
+    return UnitResponse(
+        {c: (getattr(smooth_ref, c) - getattr(smooth_zero, c)) / d_ref for c in chans},
+        settlement_range=settlement_range,
+    )
 
 
 class _Mixed:
@@ -120,18 +178,28 @@ class Combined:
             return f0 + self._d * fg
         return ix.apply_filter(getattr(self, channel), ix.sample_rate(self.t), spec)
 
-    def zone_samples(self, channel: str, zone, spec, location: str) -> tuple[np.ndarray, np.ndarray]:
+    def zone_samples(self, channel: str, zone, spec, location: str, keep: str = "all") -> tuple[np.ndarray, np.ndarray]:
         """(r0 + d g, columns) of the filtered ``channel``'s samples inside the zone; the selection is made
-        once per base run when g is a :class:`UnitResponse`."""
+        once per base run when g is a :class:`UnitResponse`. ``keep`` "max" / "maxabs": only the samples that
+        can hold the largest value / magnitude are needed (the others may be left out)."""
         if isinstance(self._g, UnitResponse):
             a, b, cols = self._g.zone_pair(self._base, channel, zone, spec, location)
+            idx = self._g.peak_candidates(
+                ("select", id(self._base), channel, tuple(zone), spec, location), a, b, self._d, keep
+            )
+            if idx is not None:
+                return a[idx] + self._d * b[idx], cols[idx]
             return a + self._d * b, cols
         return ix.select_zone(self, self.filtered(channel, spec), channel, zone, location)
 
-    def unloading_samples(self, zone, spec) -> np.ndarray:
-        """(P0 - P) / P0 of the wheel-force samples inside the zone, as r0's ratio + d g's [-]."""
+    def unloading_samples(self, zone, spec, keep: str = "all") -> np.ndarray:
+        """(P0 - P) / P0 of the wheel-force samples inside the zone, as r0's ratio + d g's [-]; ``keep`` as
+        in :meth:`zone_samples`."""
         if isinstance(self._g, UnitResponse):
             ra, rb = self._g.unloading_pair(self._base, zone, spec)
+            idx = self._g.peak_candidates(("unloading", id(self._base), tuple(zone), spec), ra, rb, self._d, keep)
+            if idx is not None:
+                return ra[idx] + self._d * rb[idx]
             return ra + self._d * rb
         p, wheel = self.zone_samples("wheel_force", zone, spec, "bogie")
         p0 = self.static_load[wheel]

@@ -167,8 +167,9 @@ def context_for(rp) -> StudyContext:
 
 
 def _min_force_ratio(res, zone) -> float:
-    m = (res.wheel_x() >= zone[0]) & (res.wheel_x() <= zone[1])
-    return float(np.min(res.wheel_force / res.static_load, where=m, initial=np.inf))
+    """min P / P0 over the unfiltered wheel-force samples in the evaluation zone [-] (inf without samples): one
+    minus the largest unloading ratio, whose zone selection a superposed result makes once per base run."""
+    return float(1.0 - np.max(ix.unloading_samples(res, zone, keep="max"), initial=-np.inf))
 
 
 def _grid_row(res, zone, criteria, d, superposed: bool) -> GridRow:
@@ -217,7 +218,7 @@ def evaluate_group(rp, group: Group, criteria, method: str) -> GroupResult:
     if method == "superposition":
         s0 = pre[(0.0, None)]
         s1 = pre[(a.reference_settlement, None)]
-        g = unit_response(s1, s0, a.reference_settlement)
+        g = unit_response(s1, s0, a.reference_settlement, settlement_range=(lo, hi))
         for real in realizations(rp):
             r0 = s0 if real is None else pre[(0.0, real)]
             crit = {}
