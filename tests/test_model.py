@@ -10,11 +10,18 @@ import dataclasses
 import numpy as np
 import pytest
 
-from settlecheck._kernels.coupled import newmark_coefficients, rail_free_step, rail_update
+from settlecheck._kernels.coupled import (
+    newmark_coefficients,
+    rail_free_step,
+    rail_free_step_twisted,
+    rail_update,
+    twisted_factor,
+)
 from settlecheck.analysis import indices as ix
 from settlecheck.analysis.simulate import Numerics, _factor, check_stability, run
 from settlecheck.config import library
 from settlecheck.errors import NumericalError
+from settlecheck.model.coupled import effective_rail_matrix
 from settlecheck.model.vehicle import half_car, sprung_mass_model, train_model
 from tests.conftest import chn60_track, girder, structure
 
@@ -46,6 +53,27 @@ def test_rail_newmark_step_equals_dense_solve(epb):
     rail_free_step((0,), (lower, dinv, win.mass), nm, u, ud, udd, np.zeros_like(u), y, f_and_damping)
     rail_update((0,), u, ud, udd, y, dt, 0.5, nm)
     assert np.max(np.abs(u - expect)) < 1e-12 * np.max(np.abs(expect))
+
+
+@pytest.mark.parametrize("epb", [1, 2, 4])
+@pytest.mark.parametrize("n_bays", [40, 41])
+def test_twisted_rail_step_equals_dense_solve(epb, n_bays):
+    """The two-ended substitution of the single-lane kernel solves the same Newmark step (odd and even splits)."""
+    dt, gamma, beta = 2e-4, 0.505, 0.25250625
+    win, lower, dinv, _c, _h = _factor(6.624e6, 60.64, 6e7, 7.5e4, 0.6, epb, n_bays, dt, gamma, beta)
+    eff = effective_rail_matrix(win, dt, gamma, beta)
+    twist = twisted_factor(eff, lower, dinv)
+    k, m, c = _dense(win.stiffness), _dense(win.mass), np.diag(win.damping_diag)
+    rng = np.random.default_rng(5)
+    u, ud, udd, f = (rng.normal(size=win.n_dof) for _ in range(4))
+    nm = newmark_coefficients(dt, gamma, beta)
+    a0, a1, a2, a3, c1, c2, c3 = nm
+    rhs = f + m @ (a0 * u + a2 * ud + a3 * udd) + c @ (c1 * u + c2 * ud + c3 * udd)
+    expect = np.linalg.solve(k + a0 * m + a1 * c, rhs)
+    rail_factor = (lower, dinv, win.mass) + (None,) * 9 + (twist,)
+    y = np.zeros_like(u)
+    rail_free_step_twisted(rail_factor, nm, u, ud, udd, np.zeros_like(u), y, f + c @ (c1 * u + c2 * ud + c3 * udd))
+    assert np.max(np.abs(y - expect)) < 1e-12 * np.max(np.abs(expect))
 
 
 # ---- convergence, moving window, linearity, noise floor -----------------------------------------------------------

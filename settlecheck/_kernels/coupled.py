@@ -13,8 +13,9 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
    (implicit in their layers, the rail at its predictor, the girder predicted), the load from the top mass
    (docs/theory.md, 'Support stacks'); their state shifts with the window (:func:`shift_supports`);
 5. :func:`rail_free_step` -- rail: Newmark (gamma, beta) with the constant effective matrix
-   K + M/(beta dt^2) + gamma/(beta dt) C, factorised once (banded LDL^T, reciprocal pivots); the RHS
-   assembly is fused with the forward substitution. This is the rail step *without* wheel loads;
+   K + M/(beta dt^2) + gamma/(beta dt) C, factorised once (banded LDL^T, reciprocal pivots); with lanes the
+   RHS assembly is fused with the forward substitution, a single run solves from both ends of the window at
+   once (:func:`rail_free_step_twisted`). This is the rail step *without* wheel loads;
 6. :func:`wheel_rail_contact` -- Hertz contact P = (delta/G) sqrt(delta/G) for delta > 0, else 0, solved
    **implicitly with respect to the rail**: a wheel load P adds P K_eff^-1 N to the free rail step (local,
    precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by Newton from
@@ -73,6 +74,35 @@ def banded_ldl_factor(band, lower, dinv):
         d[i] = s
         dinv[i] = 1.0 / s
     return 0
+
+
+def twisted_factor(band: np.ndarray, lower: np.ndarray, dinv: np.ndarray):
+    """The twisted factor of :func:`rail_free_step_twisted` for the banded SPD matrix ``band`` (upper storage,
+    half-bandwidth 3) whose top-down factor is (``lower``, ``dinv``): (split, lower_r, dinv_r, sigma_inv).
+
+    lower_r, dinv_r factor the reversed matrix (rows n - 1 - i), whose leading rows are the bottom block's
+    factor; sigma_inv [m/N] is the inverse of the middle block's Schur complement
+    Sigma = A_SS - L_ST D_T L_ST^T - U_SB D_B U_SB^T. Returns None for a matrix too short to split.
+    Raises ValueError if the reversed matrix is not positive definite."""
+    n = band.shape[1]
+    if band.shape[0] != 4 or n < 12:
+        return None
+    split = (n - 3) // 2
+    rev = np.zeros_like(band)
+    for d in range(4):
+        rev[d, : n - d] = band[d, : n - d][::-1]  # A_rev[i, i + d] = A[n-1-i-d, n-1-i]
+    lower_r, dinv_r = np.zeros_like(band), np.zeros(n)
+    if banded_ldl_factor(rev, lower_r, dinv_r) != 0:
+        raise ValueError("reversed effective rail matrix is not positive definite")
+    rows = range(split, split + 3)
+    sigma = np.array([[band[abs(a - b), min(a, b)] if abs(a - b) <= 3 else 0.0 for b in rows] for a in rows])
+    for k in range(split - 3, split):  # top block rows coupled to S
+        col = np.array([lower[s - k, s] if s - k <= 3 else 0.0 for s in rows])
+        sigma -= np.outer(col, col) / dinv[k]
+    for k in range(split + 3, split + 6):  # bottom block rows coupled to S
+        col = np.array([lower_r[k - s, n - 1 - s] if k - s <= 3 else 0.0 for s in rows])
+        sigma -= np.outer(col, col) / dinv_r[n - 1 - k]
+    return split, lower_r, dinv_r, np.linalg.inv(sigma)
 
 
 @jit_noalias
@@ -282,26 +312,10 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
     lower, dinv, m_band = rail_factor[0], rail_factor[1], rail_factor[2]
     n = lower.shape[1]
     a0, a2, a3 = nm[0], nm[2], nm[3]
-    mass = (
-        m_band[0, 2],
-        m_band[1, 1],
-        m_band[1, 2],
-        m_band[2, 2],
-        m_band[3, 2],
-        m_band[0, 3],
-        m_band[3, 0],
-        m_band[2, 3],
-        m_band[1, 3],
-    )
+    mass = _mass_band_periodic(m_band)
     l1, l2, l3 = lower[1], lower[2], lower[3]
     if n_lanes == 1:
-        # separate passes: none has a recurrence over the rows, so LLVM's loop vectoriser packs nodes
-        for i in range(n):
-            w[i] = a0 * u[i] + a2 * ud[i] + a3 * udd[i]
-        for i in (0, 1, n - 2, n - 1):
-            y[i] = _mass_row(i, n, w, m_band, 0, 1) + fext[i]
-        for j in range(1, n // 2 - 1):
-            _periodic_rhs(lanes, j, mass, w, fext, y)
+        _single_lane_rhs(m_band, mass, nm, u, ud, udd, w, y, fext)
         for i in range(1, 3):
             for d in range(1, i + 1):
                 y[i] -= lower[d, i] * y[i - d]
@@ -362,6 +376,108 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
         while i >= 0:
             _back_row(lanes, i, dinv, l1, l2, l3, y)
             i -= 1
+
+
+@jit_noalias
+def _mass_band_periodic(m_band):
+    """The periodic mass-band coefficients of the window interior, in the order :func:`_periodic_rhs` reads."""
+    return (
+        m_band[0, 2],
+        m_band[1, 1],
+        m_band[1, 2],
+        m_band[2, 2],
+        m_band[3, 2],
+        m_band[0, 3],
+        m_band[3, 0],
+        m_band[2, 3],
+        m_band[1, 3],
+    )
+
+
+@jit_noalias
+def _single_lane_rhs(m_band, mass, nm, u, ud, udd, w, y, fext):
+    """RHS f + M (a0 u + a2 ud + a3 udd) of the single-lane rail step into ``y`` (``w`` receives the predictor).
+    Separate passes: none has a recurrence over the rows, so LLVM's loop vectoriser packs nodes."""
+    n = y.shape[0]
+    a0, a2, a3 = nm[0], nm[2], nm[3]
+    for i in range(n):
+        w[i] = a0 * u[i] + a2 * ud[i] + a3 * udd[i]
+    for i in (0, 1, n - 2, n - 1):
+        y[i] = _mass_row(i, n, w, m_band, 0, 1) + fext[i]
+    for j in range(1, n // 2 - 1):
+        _periodic_rhs((0,), j, mass, w, fext, y)
+
+
+@jit_noalias
+def rail_free_step_twisted(rail_factor, nm, u, ud, udd, w, y, fext):
+    """:func:`rail_free_step` for one lane with the twisted (two-ended) factor of ``rail_factor[12]``: the
+    substitutions run from both ends of the window at once and meet in a 3 x 3 block in the middle, so two
+    independent chains of multiply-adds share the critical path (docs/theory.md, 'Time integration').
+
+    ``rail_factor[12]`` = (split, lower_r, dinv_r, sigma_inv) from :func:`twisted_factor`: the rows are the top
+    block T = [0, split), the middle block S = [split, split + 3) and the bottom block B = [split + 3, n).
+    T and B do not touch (half-bandwidth 3), so A = (T, B, S)-ordered block LDL^T: T's factor is the leading
+    rows of the top-down factor (``lower``, ``dinv``), B's the leading rows of the factor of the reversed
+    matrix (``lower_r``, ``dinv_r``), and S's pivot block is the Schur complement Sigma."""
+    lower, dinv, m_band = rail_factor[0], rail_factor[1], rail_factor[2]
+    split, lower_r, dinv_r, sigma_inv = rail_factor[12]
+    n = lower.shape[1]
+    nb = n - split - 3
+    _single_lane_rhs(m_band, _mass_band_periodic(m_band), nm, u, ud, udd, w, y, fext)
+    l1, l2, l3 = lower[1], lower[2], lower[3]
+    r1, r2, r3 = lower_r[1], lower_r[2], lower_r[3]
+    # forward: top rows downwards, bottom rows upwards (reversed index k: row n - 1 - k), first three generic
+    for k in range(1, 3):
+        for d in range(1, k + 1):
+            y[k] -= lower[d, k] * y[k - d]
+            y[n - 1 - k] -= lower_r[d, k] * y[n - 1 - k + d]
+    p1, p2, p3 = y[2], y[1], y[0]
+    q1, q2, q3 = y[n - 3], y[n - 2], y[n - 1]
+    m = min(split, nb)
+    for k in range(3, m):  # unsigned indices: no negative-index wraparound code in the hot loops
+        uk = _U(k)
+        cur = y[uk] - l3[uk] * p3 - l2[uk] * p2 - l1[uk] * p1
+        y[uk] = cur
+        p3, p2, p1 = p2, p1, cur
+        i = _U(n - 1 - k)
+        cur_b = y[i] - r3[uk] * q3 - r2[uk] * q2 - r1[uk] * q1
+        y[i] = cur_b
+        q3, q2, q1 = q2, q1, cur_b
+    for k in range(m, split):
+        y[k] = y[k] - l3[k] * y[k - 3] - l2[k] * y[k - 2] - l1[k] * y[k - 1]
+    for k in range(m, nb):
+        i = n - 1 - k
+        y[i] = y[i] - r3[k] * y[i + 3] - r2[k] * y[i + 2] - r1[k] * y[i + 1]
+    # middle block: z_S = b_S - L_ST z_T - U_SB z_B (L[s, k] = lower[s - k, s], U[s, k] = lower_r[k - s, n-1-s]),
+    # then x_S = Sigma^-1 z_S
+    s0, s1, s2 = split, split + 1, split + 2
+    z0 = y[s0] - lower[1, s0] * y[s0 - 1] - lower[2, s0] * y[s0 - 2] - lower[3, s0] * y[s0 - 3]
+    z0 -= lower_r[3, n - 1 - s0] * y[s0 + 3]
+    z1 = y[s1] - lower[2, s1] * y[s1 - 2] - lower[3, s1] * y[s1 - 3]
+    z1 -= lower_r[2, n - 1 - s1] * y[s1 + 2] + lower_r[3, n - 1 - s1] * y[s1 + 3]
+    z2 = y[s2] - lower[3, s2] * y[s2 - 3]
+    z2 -= lower_r[1, n - 1 - s2] * y[s2 + 1] + lower_r[2, n - 1 - s2] * y[s2 + 2] + lower_r[3, n - 1 - s2] * y[s2 + 3]
+    y[s0] = sigma_inv[0, 0] * z0 + sigma_inv[0, 1] * z1 + sigma_inv[0, 2] * z2
+    y[s1] = sigma_inv[1, 0] * z0 + sigma_inv[1, 1] * z1 + sigma_inv[1, 2] * z2
+    y[s2] = sigma_inv[2, 0] * z0 + sigma_inv[2, 1] * z1 + sigma_inv[2, 2] * z2
+    # back: top rows upwards from the middle, bottom rows downwards from it
+    p1, p2, p3 = y[split], y[split + 1], y[split + 2]
+    q1, q2, q3 = y[split + 2], y[split + 1], y[split]
+    for k in range(split - 1, split - 1 - m, -1):
+        uk = _U(k)
+        cur = y[uk] * dinv[uk] - l3[_U(k + 3)] * p3 - l2[_U(k + 2)] * p2 - l1[_U(k + 1)] * p1
+        y[uk] = cur
+        p3, p2, p1 = p2, p1, cur
+        kb = k + nb - split  # reversed index of the bottom row handled alongside
+        i = _U(n - 1 - kb)
+        cur_b = y[i] * dinv_r[_U(kb)] - r3[_U(kb + 3)] * q3 - r2[_U(kb + 2)] * q2 - r1[_U(kb + 1)] * q1
+        y[i] = cur_b
+        q3, q2, q1 = q2, q1, cur_b
+    for k in range(split - 1 - m, -1, -1):
+        y[k] = y[k] * dinv[k] - l3[k + 3] * y[k + 3] - l2[k + 2] * y[k + 2] - l1[k + 1] * y[k + 1]
+    for kb in range(nb - 1 - m, -1, -1):
+        i = n - 1 - kb
+        y[i] = y[i] * dinv_r[kb] - r3[kb + 3] * y[i - 3] - r2[kb + 2] * y[i - 2] - r1[kb + 1] * y[i - 1]
 
 
 @jit_noalias
@@ -884,7 +1000,8 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
       nz_col, wheel_dof, wheel_offset [m], hertz_g [m/N^(2/3)], static_load [N], body_dofs, bogie_dofs);
       hertz_g = 0 is rigid contact (:func:`rigid_wheel_contact`; all wheels);
     * ``rail_factor`` = (lower, dinv, mass band, response columns, response half-width, elements per bay,
-      element length [m], fastener spacing [m], k_p [N/m], c_p [N s/m], gamma, beta);
+      element length [m], fastener spacing [m], k_p [N/m], c_p [N s/m], gamma, beta, twisted factor
+      (:func:`twisted_factor`; the single-lane rail step));
     * ``girders`` = (fastener girder index, fastener mode shapes, modal mass, stiffness, damping, mid-span
       mode shapes);
     * ``excitation`` = (r(x) on a uniform grid (n_x * L) [m], first x [m], spacing [m]);
@@ -1003,7 +1120,10 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             )
         else:
             fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
-        rail_free_step(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
+        if n_lanes == 1:  # one chain of multiply-adds per substitution: solve from both ends at once
+            rail_free_step_twisted(rail_factor, nm, u, ud, udd, wbuf, y, fext)
+        else:  # the lanes of a row are independent already
+            rail_free_step(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
         if rigid:
             status = rigid_wheel_contact(
                 lanes,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS_OK, slp_vectorize
-from settlecheck._kernels.coupled import banded_ldl_factor, simulate_kernel
+from settlecheck._kernels.coupled import banded_ldl_factor, simulate_kernel, twisted_factor
 from settlecheck.errors import NumericalError
 from settlecheck.model import rail as railmod
 from settlecheck.model.coupled import (
@@ -205,6 +205,19 @@ def _factor(ei, m, k_p, c_p, spacing, epb, n_bays, dt, gamma=0.5, beta=0.25):
     return win, lower, dinv, cols, half
 
 
+@functools.lru_cache(maxsize=16)
+def _twisted(ei, m, k_p, c_p, spacing, epb, n_bays, dt, gamma=0.5, beta=0.25):
+    """The twisted factor of the effective rail matrix of :func:`_factor` (single-lane rail step, cached)."""
+    win, lower, dinv, _cols, _half = _factor(ei, m, k_p, c_p, spacing, epb, n_bays, dt, gamma, beta)
+    try:
+        tw = twisted_factor(effective_rail_matrix(win, dt, gamma, beta), lower, dinv)
+    except ValueError as exc:
+        raise NumericalError(str(exc)) from None
+    if tw is None:
+        raise NumericalError("rail window too short for the twisted rail solve")
+    return tw
+
+
 def _lane_chunks(n: int) -> list[tuple[int, int]]:
     """(first, lane count) of the kernel calls that run ``n`` runs: chunks of the largest lane count, the
     rest in the smallest compiled count that holds it (padded)."""
@@ -293,7 +306,7 @@ def run_lanes(
         lay = window_layout(veh, lf, structure, numerics, speed, x_lead0, duration)
     except ValueError as exc:
         raise NumericalError(f"{labels[0]}: {exc}") from None
-    win, lower, dinv, cols, half = _factor(
+    factor_key = (
         track.ei,
         track.mass_per_length,
         track.k_p,
@@ -305,6 +318,7 @@ def run_lanes(
         numerics.rail_gamma,
         numerics.rail_beta,
     )
+    win, lower, dinv, cols, half = _factor(*factor_key)
     if numerics.contact == "rigid":  # G = 0 is the kernel's rigid contact; static start without compression
         veh = dataclasses.replace(veh, hertz_g=np.zeros_like(veh.hertz_g))
     fw = sup.fast_stack[lay.fast0 : lay.fast0 + lay.n_bays + 1]
@@ -343,6 +357,7 @@ def run_lanes(
         track.c_p,
         numerics.rail_gamma,
         numerics.rail_beta,
+        _twisted(*factor_key),
     )
     m = structure.modes
     girders = (
