@@ -306,7 +306,8 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
     holds f + C (...) (C is the fastener dampers, sparse: :func:`fastener_loads` adds it). In the window
     interior the mass band is periodic (w row, theta row; 5 non-zeros each), so its coefficients are read
     once. With one lane the substitutions carry the previous rows in registers (one multiply-add on the
-    critical path); with several lanes the rows of all lanes are independent and run side by side.
+    critical path; the kernel's single runs use the two-ended :func:`rail_free_step_twisted`); with several
+    lanes the rows of all lanes are independent and run side by side.
     """
     n_lanes = len(lanes)
     lower, dinv, m_band = rail_factor[0], rail_factor[1], rail_factor[2]
@@ -364,18 +365,8 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
             y[i] = cur
             p3, p2, p1 = p2, p1, cur
     else:
-        # four rows an iteration: within one iteration the compiler forwards each new row to the next in
-        # registers, so only every fourth row's dependence goes through memory (a store-to-load round trip)
-        i = n - 4
-        while i >= 3:
+        for i in range(n - 4, -1, -1):
             _back_row(lanes, i, dinv, l1, l2, l3, y)
-            _back_row(lanes, i - 1, dinv, l1, l2, l3, y)
-            _back_row(lanes, i - 2, dinv, l1, l2, l3, y)
-            _back_row(lanes, i - 3, dinv, l1, l2, l3, y)
-            i -= 4
-        while i >= 0:
-            _back_row(lanes, i, dinv, l1, l2, l3, y)
-            i -= 1
 
 
 @jit_noalias
