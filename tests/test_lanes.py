@@ -113,3 +113,29 @@ def test_eight_lane_rail_step_packs_lanes_without_gathers():
         step((0,) * n_lanes, (lower, dinv, mass), nm, u, u.copy(), u.copy(), np.zeros_like(u), y, np.zeros_like(u))
     asm = step.inspect_asm(step.signatures[0])
     assert "vgather" not in asm and "vpgather" not in asm
+
+
+@pytest.mark.parametrize("n_lanes", [1, 8])
+def test_contact_newton_solves_the_hertz_equation_from_any_warm_start(n_lanes):
+    """The lane Newton (on s = P^(1/3)) gives P = H(d0 - g P) to its tolerance for compressions, releases and
+    warm starts far from the root, each lane independent of the others; P = 0 without compression."""
+    from settlecheck._kernels.coupled import _hertz_newton_lanes
+
+    rng = np.random.default_rng(11)
+    g_h, g_c, p0 = 4.6e-8, 2.5e-10, 7e4  # Hertz constant [m/N^(2/3)], rail compliance [m/N], static load [N]
+    tol = 1e-10 * p0
+    for _ in range(300):
+        d0 = rng.uniform(-3e-5, 3e-4, n_lanes)
+        warm = rng.choice([0.0, p0, 5 * p0, 1e-3]) * rng.uniform(0.0, 2.0, n_lanes)
+        work = np.zeros(8 * n_lanes)
+        work[:n_lanes], work[2 * n_lanes : 3 * n_lanes] = d0, warm
+        _hertz_newton_lanes((0,) * n_lanes, work, g_c, g_h, tol)
+        p = work[2 * n_lanes : 3 * n_lanes]
+        delta = np.maximum(d0 - g_c * p, 0.0)
+        assert np.all(np.abs(p - (delta / g_h) ** 1.5) <= 2 * tol)
+        assert np.all(p[d0 <= 0] == 0.0) and np.all(p >= 0.0)
+        if n_lanes > 1:  # lane 0 alone gives the same force
+            one = np.zeros(8)
+            one[0], one[2] = d0[0], warm[0]
+            _hertz_newton_lanes((0,), one, g_c, g_h, tol)
+            assert one[2] == pytest.approx(p[0], rel=1e-13, abs=1e-9)

@@ -18,9 +18,9 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
    once (:func:`rail_free_step_twisted`). This is the rail step *without* wheel loads;
 6. :func:`wheel_rail_contact` -- Hertz contact P = (delta/G) sqrt(delta/G) for delta > 0, else 0, solved
    **implicitly with respect to the rail**: a wheel load P adds P K_eff^-1 N to the free rail step (local,
-   precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by Newton from
-   an extrapolated warm start (all lanes at once); wheels in turn, each seeing the corrections of the ones
-   before it (rigid contact: :func:`rigid_wheel_contact`, the wheelsets implicit with the rail);
+   precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by Newton on
+   s = P^(1/3) from an extrapolated warm start (all lanes at once); wheels in turn, each seeing the corrections
+   of the ones before it (rigid contact: :func:`rigid_wheel_contact`, the wheelsets implicit with the rail);
 7. :func:`rail_update` -- Newmark velocity and acceleration update;
 8. :func:`girder_accelerations` (:func:`support_girder_accelerations` with stacks: the lowest-layer forces),
    :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
@@ -529,28 +529,35 @@ def _hertz_newton_lanes(lanes, work, gc, gh, tol):
     """Contact force P solving P = H(d0 - gc P), H(delta) = (delta/G) sqrt(delta/G) for delta > 0, on every
     lane [N] (docs/theory.md, 'Wheel–rail contact').
 
-    ``work`` is flat (rows of ``n_lanes``): row 0 holds d0 [m], row 2 the warm start and then P, row 3 is
-    work space. F(P) = P - H(d0 - gc P) is increasing and concave, so Newton from any P >= 0 lands below
-    the root after at most one step and then climbs to it monotonically: no bracket is needed. The update is
-    branch-free over the lanes; a lane stops (keeps its value) once its update is below ``tol``, so its
-    result does not depend on the other lanes.
+    In s = (delta/G)^(1/2) = P^(1/3) the equation is the cubic f(s) = gc s^3 + G s^2 - d0 = 0, increasing and
+    convex for s > 0 with one positive root when d0 > 0: Newton needs no square root per iteration, and from
+    any s > 0 it lands right of the root after at most one step and then descends to it monotonically.
+    ``work`` is flat (rows of ``n_lanes``): row 0 holds d0 [m], row 2 the warm start P and then P, rows 1 and
+    3 are work space. The start is s of the compression the warm start leaves (the upper bound sqrt(d0/G) if
+    it leaves none); d0 <= 0 gives P = 0. Branch-free over the lanes; a lane stops (keeps its value) once its
+    force update is below ``tol``, so its result does not depend on the other lanes.
     """
     nl = len(lanes)
     for lane in range(nl):
-        tt = max(work[lane], 0.0) / gh
-        hi = tt * math.sqrt(tt)
-        work[2 * nl + lane] = min(max(work[2 * nl + lane], 0.0), hi)
-        work[3 * nl + lane] = 1.0
+        d0 = work[_U(lane)]
+        s_warm = math.sqrt(max(d0 - gc * max(work[_U(2 * nl + lane)], 0.0), 0.0) / gh)
+        s_top = math.sqrt(max(d0, 0.0) / gh)
+        s0 = s_warm if s_warm > 0.0 else s_top
+        work[_U(nl + lane)] = s0
+        work[_U(2 * nl + lane)] = s0 * s0 * s0
+        work[_U(3 * nl + lane)] = 1.0 if d0 > 0.0 else 0.0
     for _it in range(50):
         moving = 0.0
         for lane in range(nl):
-            pw = work[_U(2 * nl + lane)]
+            s = work[_U(nl + lane)]
             act = work[_U(3 * nl + lane)]
-            tt = max(work[_U(lane)] - gc * pw, 0.0) / gh
-            sq = math.sqrt(tt)
-            p_new = pw - (pw - tt * sq) / (1.0 + gc * 1.5 * sq / gh)
-            step = abs(p_new - pw) > tol
-            work[_U(2 * nl + lane)] = p_new if act > 0.0 else pw
+            f = (gc * s + gh) * (s * s) - work[_U(lane)]
+            fp = (3.0 * gc * s + 2.0 * gh) * s
+            s_new = s - f / (fp if fp > 0.0 else 1.0)
+            p_new = s_new * s_new * s_new
+            step = abs(p_new - work[_U(2 * nl + lane)]) > tol
+            work[_U(nl + lane)] = s_new if act > 0.0 else s
+            work[_U(2 * nl + lane)] = p_new if act > 0.0 else work[_U(2 * nl + lane)]
             still = 1.0 if step else 0.0
             work[_U(3 * nl + lane)] = act * still
             moving += act * still
