@@ -27,7 +27,7 @@ class UnitResponse(dict):
         self.cache: dict = {}
         self.settlement_range = settlement_range
         """[d_lo, d_hi] [m] the peak indices are evaluated on: inside it they read only the samples that can hold
-        the peak (:meth:`peak_candidates`); None reads every sample."""
+        the peak (:meth:`peak_samples`); None reads every sample."""
 
     def filtered_pair(self, base: SimulationResult, channel: str, spec) -> tuple[np.ndarray, np.ndarray]:
         """(filter(r0), filter(g)) of ``channel`` under ``spec`` for the base run ``base``."""
@@ -49,10 +49,11 @@ class UnitResponse(dict):
             self.cache[key] = (base, (a, b, cols))
         return self.cache[key][1]
 
-    def peak_candidates(self, key: tuple, a: np.ndarray, b: np.ndarray, d: float, keep: str) -> np.ndarray | None:
-        """Indices of the samples of a + d b that can hold its peak (``keep`` "max": the largest value,
+    def peak_samples(self, a: np.ndarray, b: np.ndarray, d: float, keep: str):
+        """(indices, a, b) of the samples of a + d b that can hold its peak (``keep`` "max": the largest value,
         "maxabs": the largest magnitude) for any settlement in the piece of :attr:`settlement_range` holding d,
-        or None (d outside the range, or pruning off).
+        or None (d outside the range, or pruning off). ``a``, ``b`` are arrays this object caches (so their
+        ids name them).
 
         On an interval [d0, d1] every sample is a line in d, so its value lies between its values at the
         ends: ub_k (the larger, or the larger magnitude) bounds it from above, lb_k (the smaller; for a
@@ -66,16 +67,17 @@ class UnitResponse(dict):
         lo, hi = self.settlement_range
         if not (lo <= d <= hi) or hi <= lo:
             return None
-        whole = ("peak", key, keep, -1)
+        whole = ("peak", id(a), id(b), keep, -1)
         if whole not in self.cache:
             self.cache[whole] = (None, _peak_cut(a, b, lo, hi, keep))
         piece = min(int((d - lo) / (hi - lo) * PEAK_PIECES), PEAK_PIECES - 1)
-        part = ("peak", key, keep, piece)
+        part = ("peak", id(a), id(b), keep, piece)
         if part not in self.cache:
             idx = self.cache[whole][1]
             d0 = lo + (hi - lo) * piece / PEAK_PIECES
             d1 = lo + (hi - lo) * (piece + 1) / PEAK_PIECES
-            self.cache[part] = (None, idx[_peak_cut(a[idx], b[idx], d0, d1, keep)])
+            idx = idx[_peak_cut(a[idx], b[idx], d0, d1, keep)]
+            self.cache[part] = (None, (idx, a[idx], b[idx]))
         return self.cache[part][1]
 
     def unloading_pair(self, base: SimulationResult, zone, spec) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +99,7 @@ class UnitResponse(dict):
 
 def _peak_cut(a: np.ndarray, b: np.ndarray, d0: float, d1: float, keep: str) -> np.ndarray:
     """Indices of the lines a + d b that can hold the peak ("max" or "maxabs") somewhere on [d0, d1] (see
-    :meth:`UnitResponse.peak_candidates`)."""
+    :meth:`UnitResponse.peak_samples`)."""
     v0, v1 = a + d0 * b, a + d1 * b
     if keep == "maxabs":
         ub = np.maximum(np.abs(v0), np.abs(v1))
@@ -109,7 +111,7 @@ def _peak_cut(a: np.ndarray, b: np.ndarray, d0: float, d1: float, keep: str) -> 
 
 
 PEAK_PIECES = 4
-"""Pieces of the settlement range with their own peak candidates (:meth:`UnitResponse.peak_candidates`) [-]."""
+"""Pieces of the settlement range with their own peak candidates (:meth:`UnitResponse.peak_samples`) [-]."""
 
 
 def unit_response(
@@ -119,7 +121,7 @@ def unit_response(
     settlement_range: tuple[float, float] | None = None,
 ) -> UnitResponse:
     """g(t) per channel [channel unit per m of settlement]; ``settlement_range`` [m] turns on the exact peak
-    pruning of :meth:`UnitResponse.peak_candidates` for settlements inside it."""
+    pruning of :meth:`UnitResponse.peak_samples` for settlements inside it."""
     chans = CHANNELS + tuple(c for c in LATERAL_CHANNELS if hasattr(smooth_ref, c))
     return UnitResponse(
         {c: (getattr(smooth_ref, c) - getattr(smooth_zero, c)) / d_ref for c in chans},
@@ -184,11 +186,10 @@ class Combined:
         can hold the largest value / magnitude are needed (the others may be left out)."""
         if isinstance(self._g, UnitResponse):
             a, b, cols = self._g.zone_pair(self._base, channel, zone, spec, location)
-            idx = self._g.peak_candidates(
-                ("select", id(self._base), channel, tuple(zone), spec, location), a, b, self._d, keep
-            )
-            if idx is not None:
-                return a[idx] + self._d * b[idx], cols[idx]
+            peak = self._g.peak_samples(a, b, self._d, keep)
+            if peak is not None:
+                idx, a_k, b_k = peak
+                return a_k + self._d * b_k, cols[idx]
             return a + self._d * b, cols
         return ix.select_zone(self, self.filtered(channel, spec), channel, zone, location)
 
@@ -197,9 +198,9 @@ class Combined:
         in :meth:`zone_samples`."""
         if isinstance(self._g, UnitResponse):
             ra, rb = self._g.unloading_pair(self._base, zone, spec)
-            idx = self._g.peak_candidates(("unloading", id(self._base), tuple(zone), spec), ra, rb, self._d, keep)
-            if idx is not None:
-                return ra[idx] + self._d * rb[idx]
+            peak = self._g.peak_samples(ra, rb, self._d, keep)
+            if peak is not None:
+                return peak[1] + self._d * peak[2]
             return ra + self._d * rb
         p, wheel = self.zone_samples("wheel_force", zone, spec, "bogie")
         p0 = self.static_load[wheel]
