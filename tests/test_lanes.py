@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -139,3 +141,12 @@ def test_contact_newton_solves_the_hertz_equation_from_any_warm_start(n_lanes):
             one[0], one[2] = d0[0], warm[0]
             _hertz_newton_lanes((0,), one, g_c, g_h, tol)
             assert one[2] == pytest.approx(p[0], rel=1e-13, abs=1e-9)
+
+
+def test_wheels_out_of_order_are_refused():
+    # the kernel meets the wheels front to rear (the lane pass solves each as the back substitution reaches it)
+    veh, st, x, profiles = _setup(1)
+    order = np.arange(veh.wheel_offset.size)[::-1]
+    swapped = dataclasses.replace(veh, wheel_offset=veh.wheel_offset[order])
+    with pytest.raises(ValueError, match="front to rear"):
+        run_lanes(swapped, chn60_track(), st, x[0], 0.025, profiles, 300 / 3.6, -80.0, 0.1, Numerics())

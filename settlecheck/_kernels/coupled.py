@@ -14,14 +14,17 @@ Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and faste
    (docs/theory.md, 'Support stacks'); their state shifts with the window (:func:`shift_supports`);
 5. :func:`rail_free_step` -- rail: Newmark (gamma, beta) with the constant effective matrix
    K + M/(beta dt^2) + gamma/(beta dt) C, factorised once (banded LDL^T, reciprocal pivots); with lanes the
-   RHS assembly is fused with the forward substitution, a single run solves from both ends of the window at
-   once (:func:`rail_free_step_twisted`). This is the rail step *without* wheel loads;
-6. :func:`wheel_rail_contact` -- Hertz contact P = (delta/G) sqrt(delta/G) for delta > 0, else 0, solved
+   RHS assembly is fused with the forward substitution (:func:`rail_forward_lanes`; the back substitution
+   follows in step 6), a single run solves from both ends of the window at once
+   (:func:`rail_free_step_twisted`). This is the rail step *without* wheel loads;
+6. :func:`contact_update` -- Hertz contact P = (delta/G) sqrt(delta/G) for delta > 0, else 0, solved
    **implicitly with respect to the rail**: a wheel load P adds P K_eff^-1 N to the free rail step (local,
    precomputed columns of K_eff^-1), so each wheel's P solves P = H(z_w - r - z_free - g P) by Newton on
-   s = P^(1/3) from an extrapolated warm start (all lanes at once); wheels in turn, each seeing the corrections
-   of the ones before it (rigid contact: :func:`rigid_wheel_contact`, the wheelsets implicit with the rail);
-7. :func:`rail_update` -- Newmark velocity and acceleration update;
+   s = P^(1/3) from an extrapolated warm start (all lanes at once); wheels in turn, front to rear, each seeing
+   the corrections of the ones before it (rigid contact: :func:`rigid_wheel_contact`, the wheelsets implicit
+   with the rail);
+7. the Newmark velocity and acceleration update (:func:`rail_update`), inside :func:`contact_update`; with
+   lanes the back substitution of step 5, the contact and the update are one pass over the rows;
 8. :func:`girder_accelerations` (:func:`support_girder_accelerations` with stacks: the lowest-layer forces),
    :func:`vehicle_accelerations` -- modal and suspension forces at t_{n+1};
 9. :func:`record` -- block-averaged outputs (a boxcar anti-alias filter before decimation).
@@ -312,11 +315,9 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
     n_lanes = len(lanes)
     lower, dinv, m_band = rail_factor[0], rail_factor[1], rail_factor[2]
     n = lower.shape[1]
-    a0, a2, a3 = nm[0], nm[2], nm[3]
-    mass = _mass_band_periodic(m_band)
     l1, l2, l3 = lower[1], lower[2], lower[3]
     if n_lanes == 1:
-        _single_lane_rhs(m_band, mass, nm, u, ud, udd, w, y, fext)
+        _single_lane_rhs(m_band, _mass_band_periodic(m_band), nm, u, ud, udd, w, y, fext)
         for i in range(1, 3):
             for d in range(1, i + 1):
                 y[i] -= lower[d, i] * y[i - d]
@@ -327,37 +328,8 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
             y[i] = cur
             p3, p2, p1 = p2, p1, cur
     else:
-        # one streaming pass over the nodes: the predictor w of node j + 1, the RHS of node j, its forward
-        # substitution. The recurrence keeps the loop vectoriser off the node loop (it would gather across
-        # rows), the SLP vectoriser packs the lanes, and each row is read from memory once.
-        _predictor_rows(lanes, 0, 4, a0, a2, a3, u, ud, udd, w)
-        for i in (0, 1):
-            for lane in range(n_lanes):
-                y[i * n_lanes + lane] = _mass_row(i, n, w, m_band, lane, n_lanes) + fext[i * n_lanes + lane]
-        _predictor_rows(lanes, 4, 6, a0, a2, a3, u, ud, udd, w)
-        _periodic_rhs(lanes, 1, mass, w, fext, y)
-        for i in range(1, 3):
-            for d in range(1, i + 1):
-                for lane in range(n_lanes):
-                    y[i * n_lanes + lane] -= lower[d, i] * y[(i - d) * n_lanes + lane]
-        _forward_row(lanes, 3, l1, l2, l3, y)
-        for j in range(2, n // 2 - 1):
-            _predictor_rows(lanes, 2 * j + 2, 2 * j + 4, a0, a2, a3, u, ud, udd, w)
-            _periodic_rhs(lanes, j, mass, w, fext, y)
-            _forward_row(lanes, 2 * j, l1, l2, l3, y)
-            _forward_row(lanes, 2 * j + 1, l1, l2, l3, y)
-        for i in (n - 2, n - 1):
-            for lane in range(n_lanes):
-                y[i * n_lanes + lane] = _mass_row(i, n, w, m_band, lane, n_lanes) + fext[i * n_lanes + lane]
-            _forward_row(lanes, i, l1, l2, l3, y)
-    # diagonal and back substitution L^T x = D^-1 z
-    for i in range(n - 1, n - 4, -1):
-        for lane in range(n_lanes):
-            x = y[i * n_lanes + lane] * dinv[i]
-            for d in range(1, 4):
-                if i + d < n:
-                    x -= lower[d, i + d] * y[(i + d) * n_lanes + lane]
-            y[i * n_lanes + lane] = x
+        rail_forward_lanes(lanes, rail_factor, nm, u, ud, udd, w, y, fext)
+    _back_last_rows(lanes, lower, dinv, y)  # diagonal and back substitution L^T x = D^-1 z
     if n_lanes == 1:
         p1, p2, p3 = y[n - 3], y[n - 2], y[n - 1]
         for i in range(n - 4, -1, -1):
@@ -367,6 +339,56 @@ def rail_free_step(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
     else:
         for i in range(n - 4, -1, -1):
             _back_row(lanes, i, dinv, l1, l2, l3, y)
+
+
+@jit_noalias
+def _back_last_rows(lanes, lower, dinv, y):
+    """Diagonal scaling and back substitution of the last three rows (n - 1 .. n - 3) of L^T x = D^-1 z, every
+    lane, in place."""
+    n_lanes = len(lanes)
+    n = lower.shape[1]
+    for i in range(n - 1, n - 4, -1):
+        for lane in range(n_lanes):
+            x = y[i * n_lanes + lane] * dinv[i]
+            for d in range(1, 4):
+                if i + d < n:
+                    x -= lower[d, i + d] * y[(i + d) * n_lanes + lane]
+            y[i * n_lanes + lane] = x
+
+
+@jit_noalias
+def rail_forward_lanes(lanes, rail_factor, nm, u, ud, udd, w, y, fext):
+    """RHS and forward substitution L z = rhs of :func:`rail_free_step` for ``len(lanes)`` > 1 lanes, into ``y``
+    (``w`` receives the predictor a0 u + a2 ud + a3 udd)."""
+    n_lanes = len(lanes)
+    lower, m_band = rail_factor[0], rail_factor[2]
+    n = lower.shape[1]
+    a0, a2, a3 = nm[0], nm[2], nm[3]
+    mass = _mass_band_periodic(m_band)
+    l1, l2, l3 = lower[1], lower[2], lower[3]
+    # one streaming pass over the nodes: the predictor w of node j + 1, the RHS of node j, its forward
+    # substitution. The recurrence keeps the loop vectoriser off the node loop (it would gather across
+    # rows), the SLP vectoriser packs the lanes, and each row is read from memory once.
+    _predictor_rows(lanes, 0, 4, a0, a2, a3, u, ud, udd, w)
+    for i in (0, 1):
+        for lane in range(n_lanes):
+            y[i * n_lanes + lane] = _mass_row(i, n, w, m_band, lane, n_lanes) + fext[i * n_lanes + lane]
+    _predictor_rows(lanes, 4, 6, a0, a2, a3, u, ud, udd, w)
+    _periodic_rhs(lanes, 1, mass, w, fext, y)
+    for i in range(1, 3):
+        for d in range(1, i + 1):
+            for lane in range(n_lanes):
+                y[i * n_lanes + lane] -= lower[d, i] * y[(i - d) * n_lanes + lane]
+    _forward_row(lanes, 3, l1, l2, l3, y)
+    for j in range(2, n // 2 - 1):
+        _predictor_rows(lanes, 2 * j + 2, 2 * j + 4, a0, a2, a3, u, ud, udd, w)
+        _periodic_rhs(lanes, j, mass, w, fext, y)
+        _forward_row(lanes, 2 * j, l1, l2, l3, y)
+        _forward_row(lanes, 2 * j + 1, l1, l2, l3, y)
+    for i in (n - 2, n - 1):
+        for lane in range(n_lanes):
+            y[i * n_lanes + lane] = _mass_row(i, n, w, m_band, lane, n_lanes) + fext[i * n_lanes + lane]
+        _forward_row(lanes, i, l1, l2, l3, y)
 
 
 @jit_noalias
@@ -480,11 +502,17 @@ def rail_update(lanes, u, ud, udd, y, dt, gamma, nm):
         r = i * n_lanes
         for lane in range(n_lanes):
             k = _U(r + lane)
-            x = y[k]
-            a_new = a0 * (x - u[k]) - a2 * ud[k] - a3 * udd[k]
-            ud[k] += dt * ((1.0 - gamma) * udd[k] + gamma * a_new)
-            udd[k] = a_new
-            u[k] = x
+            _newmark_update(y[k], k, u, ud, udd, dt, gamma, a0, a2, a3)
+
+
+@jit_noalias
+def _newmark_update(x, k, u, ud, udd, dt, gamma, a0, a2, a3):
+    """Newmark update of entry ``k`` to the new displacement ``x``: udd+ = a0 (x - u) - a2 ud - a3 udd,
+    ud+ = ud + dt ((1 - gamma) udd + gamma udd+), u+ = x."""
+    a_new = a0 * (x - u[k]) - a2 * ud[k] - a3 * udd[k]
+    ud[k] += dt * ((1.0 - gamma) * udd[k] + gamma * a_new)
+    udd[k] = a_new
+    u[k] = x
 
 
 @jit_noalias
@@ -566,31 +594,79 @@ def _hertz_newton_lanes(lanes, work, gc, gh, tol):
 
 
 @jit_noalias
-def wheel_rail_contact(
-    lanes, vehicle, excitation, rail_factor, x_lead, elem, shp, x_new, y, force, force_prev, diverge, pl, fail
+def contact_update(
+    lanes,
+    vehicle,
+    excitation,
+    rail_factor,
+    x_lead,
+    elem,
+    shp,
+    x_new,
+    y,
+    ring,
+    force,
+    force_prev,
+    diverge,
+    pl,
+    fail,
+    u,
+    ud,
+    udd,
+    dt,
+    nm,
 ):
-    """Wheel-rail forces at t_{n+1}, implicit in the rail (docs/theory.md, 'Wheel–rail contact'); adds each
-    wheel's P K_eff^-1 N to the free rail step ``y``. ``force`` holds the forces of step n on entry and of
-    n+1 on return, ``force_prev`` those of n-1 and then n (the Newton warm start extrapolates them).
-    ``pl`` (8 L, flat) is work space. Returns a status code (``fail`` gets wheel and lane)."""
+    """Wheel-rail forces at t_{n+1}, implicit in the rail (docs/theory.md, 'Wheel–rail contact'), and the
+    rail's Newmark update with them; with lanes (``len(lanes)`` > 1) also the back substitution of the rail
+    step before them, all in one pass over the rows.
+
+    A wheel load P adds P K_eff^-1 N to the free rail step: each wheel's P solves P = H(z_w - r - z_free - g P)
+    (:func:`_hertz_newton_lanes`), wheels front to rear (the vehicle's order), each seeing the corrections of
+    the ones before it. One lane: ``y`` is the solved free step; the corrections go to ``y``, then
+    :func:`rail_update`. Lanes: ``y`` holds z of the forward substitution, and the back substitution runs from
+    the window front to the rear, the order in which it meets the wheels; a wheel is solved as soon as the
+    rows under it are, its corrections go to ``ring`` (a ring buffer of rows, zero on entry and on return),
+    and a row is updated (free displacement plus corrections, :func:`_final_row`) ``half + 4`` rows behind,
+    where no wheel left to solve reaches. Each row of the lanes' rail state is so read and written once per
+    step instead of once per stage. ``force`` holds the forces of step n on entry and of n+1 on return,
+    ``force_prev`` those of n-1 and then n (the Newton warm start extrapolates them); ``pl`` (8 L, flat) is
+    work space. Returns a status code (``fail`` gets wheel and lane); ``y`` keeps the free displacement."""
     n_lanes = len(lanes)
+    back = n_lanes > 1  # a compile-time constant: one lane compiles without the ring
     wheel_dof, wheel_offset, hertz_g, p_static = vehicle[6], vehicle[7], vehicle[8], vehicle[9]
     r_grid, r_x0, r_dx = excitation
-    resp_cols, resp_half, elems_per_bay = rail_factor[3], rail_factor[4], rail_factor[5]
+    lower, dinv = rail_factor[0], rail_factor[1]
+    resp_cols, resp_half, elems_per_bay, gamma = rail_factor[3], rail_factor[4], rail_factor[5], rail_factor[10]
+    n = lower.shape[1]
     n_cols = 2 * resp_half + 4
+    l1, l2, l3 = lower[1], lower[2], lower[3]
+    a0, a2, a3 = nm[0], nm[2], nm[3]
+    mask = _U(ring.shape[0] // n_lanes - 1)
+    lag = resp_half + 4  # rows above the current row that no wheel left to solve reaches
+    if back:
+        _back_last_rows(lanes, lower, dinv, y)
+    i_next = n - 4 if back else -1  # next row of the back substitution
     for w in range(wheel_dof.shape[0]):
         e = elem[w]
+        for i in range(i_next, 2 * e - 1, -1):
+            _back_row(lanes, i, dinv, l1, l2, l3, y)
+            if i + lag < n:
+                _final_row(lanes, i + lag, y, ring, mask, u, ud, udd, dt, gamma, a0, a2, a3)
+        i_next = min(i_next, 2 * e - 1)
         t_el = e % elems_per_bay
-        base = 2 * e - resp_half
-        gc = 0.0
+        gc = 0.0  # compliance N^T K_eff^-1 N of the rail under the wheel [m/N]
         for k in range(4):
             for m2 in range(4):
                 gc += shp[w, k] * shp[w, m2] * resp_cols[t_el, k, resp_half + m2]
         xw = x_lead - wheel_offset[w]
-        for lane in range(n_lanes):  # compression without this wheel's load, all lanes (vectorised)
+        for lane in range(n_lanes):  # compression without this wheel's load: free + the wheels before it
             z_free = 0.0
             for k in range(4):
-                z_free += shp[w, k] * y[_U((2 * e + k) * n_lanes + lane)]
+                r = _U(2 * e + k)
+                z = y[r * _U(n_lanes) + _U(lane)]
+                if back:
+                    z += ring[(r & mask) * _U(n_lanes) + _U(lane)]
+                z_free += shp[w, k] * z
             pl[lane] = x_new[_U(wheel_dof[w] * n_lanes + lane)] - z_free
         for lane in range(n_lanes):
             fw = w * n_lanes + lane
@@ -614,6 +690,7 @@ def wheel_rail_contact(
             for k in range(4):
                 pl[4 * n_lanes + k * n_lanes + lane] = pw * shp[w, k]
         if any_load:
+            base = 2 * e - resp_half
             for j in range(n_cols):
                 r0, r1, r2, r3 = (
                     resp_cols[t_el, 0, j],
@@ -621,17 +698,51 @@ def wheel_rail_contact(
                     resp_cols[t_el, 2, j],
                     resp_cols[t_el, 3, j],
                 )
-                row = (base + j) * n_lanes
-                for lane in range(n_lanes):
-                    k = _U(row + lane)  # accumulate onto y term by term: one FMA contraction order for any L
-                    y[k] = (
-                        y[k]
-                        + pl[_U(4 * n_lanes + lane)] * r0
-                        + pl[_U(5 * n_lanes + lane)] * r1
-                        + pl[_U(6 * n_lanes + lane)] * r2
-                        + pl[_U(7 * n_lanes + lane)] * r3
-                    )
+                if back:  # the ring (no mask otherwise: the loop vectoriser packs the rows of one lane)
+                    row = (_U(base + j) & mask) * _U(n_lanes)
+                    for lane in range(n_lanes):
+                        ring[row + _U(lane)] = _add_wheel_load(ring[row + _U(lane)], pl, lane, r0, r1, r2, r3)
+                else:
+                    row = _U((base + j) * n_lanes)
+                    for lane in range(n_lanes):
+                        y[row + _U(lane)] = _add_wheel_load(y[row + _U(lane)], pl, lane, r0, r1, r2, r3)
+    if not back:  # the corrections are in y
+        rail_update(lanes, u, ud, udd, y, dt, gamma, nm)
+        return STATUS_OK
+    for i in range(i_next, -1, -1):
+        _back_row(lanes, i, dinv, l1, l2, l3, y)
+        if i + lag < n:
+            _final_row(lanes, i + lag, y, ring, mask, u, ud, udd, dt, gamma, a0, a2, a3)
+    for i in range(min(lag, n) - 1, -1, -1):
+        _final_row(lanes, i, y, ring, mask, u, ud, udd, dt, gamma, a0, a2, a3)
     return STATUS_OK
+
+
+@jit_noalias
+def _add_wheel_load(t, pl, lane, r0, r1, r2, r3):
+    """``t`` plus one lane's response to a wheel's nodal loads ``pl[(4 + k) L + lane]`` through the response
+    column entries r0 .. r3, term by term (one FMA contraction order for any lane count)."""
+    n_lanes = pl.shape[0] // 8
+    return (
+        t
+        + pl[_U(4 * n_lanes + lane)] * r0
+        + pl[_U(5 * n_lanes + lane)] * r1
+        + pl[_U(6 * n_lanes + lane)] * r2
+        + pl[_U(7 * n_lanes + lane)] * r3
+    )
+
+
+@jit_noalias
+def _final_row(lanes, i, y, ring, mask, u, ud, udd, dt, gamma, a0, a2, a3):
+    """Newmark update of row ``i`` of every lane to its free displacement plus the wheels' corrections (taken
+    from ``ring``, which is cleared)."""
+    n_lanes = len(lanes)
+    r = _U(i * n_lanes)
+    rr = (_U(i) & mask) * _U(n_lanes)
+    for lane in range(n_lanes):
+        x = y[r + _U(lane)] + ring[rr + _U(lane)]
+        ring[rr + _U(lane)] = 0.0
+        _newmark_update(x, r + _U(lane), u, ud, udd, dt, gamma, a0, a2, a3)
 
 
 @jit_noalias
@@ -995,7 +1106,8 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     index innermost, see the module docstring):
 
     * ``vehicle`` = (mass (n_cars, nd), stiffness, damping (n_cars, nd, nd), gravity (n_cars, nd), nz_row,
-      nz_col, wheel_dof, wheel_offset [m], hertz_g [m/N^(2/3)], static_load [N], body_dofs, bogie_dofs);
+      nz_col, wheel_dof, wheel_offset [m], hertz_g [m/N^(2/3)], static_load [N], body_dofs, bogie_dofs), the
+      wheels front to rear (non-decreasing wheel_offset: :func:`contact_update` meets them in this order);
       hertz_g = 0 is rigid contact (:func:`rigid_wheel_contact`; all wheels);
     * ``rail_factor`` = (lower, dinv, mass band, response columns, response half-width, elements per bay,
       element length [m], fastener spacing [m], k_p [N/m], c_p [N s/m], gamma, beta, twisted factor
@@ -1044,6 +1156,11 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     nm = newmark_coefficients(dt, gamma, beta)
     layered = supports[1].shape[0] > 0 and supports[1].max() > 0
     rigid = n_w > 0 and hertz_g[0] == 0.0  # G = 0: rigid contact (every wheel)
+    fused = n_lanes > 1 and not rigid  # back substitution, contact and update in one pass (contact_update)
+    ring_rows = 1  # rows of the contact corrections in flight (contact_update)
+    while ring_rows < 2 * rail_factor[4] + 4:
+        ring_rows *= 2
+    ring = np.zeros(ring_rows * n_lanes)
 
     acc = np.zeros(n_v)
     acc_prev = np.zeros(n_v)
@@ -1120,6 +1237,8 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
             fastener_loads(lanes, girders, fast0, shift_dofs, k_p, c_p, nm, u, ud, udd, q_new, qd_new, zb, zbd, fext)
         if n_lanes == 1:  # one chain of multiply-adds per substitution: solve from both ends at once
             rail_free_step_twisted(rail_factor, nm, u, ud, udd, wbuf, y, fext)
+        elif fused:  # the back substitution goes with the contact and the update
+            rail_forward_lanes(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
         else:  # the lanes of a row are independent already
             rail_free_step(lanes, rail_factor, nm, u, ud, udd, wbuf, y, fext)
         if rigid:
@@ -1142,8 +1261,10 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
                 diverge,
                 fail,
             )
+            if status == STATUS_OK:
+                rail_update(lanes, u, ud, udd, y, dt, gamma, nm)
         else:
-            status = wheel_rail_contact(
+            status = contact_update(
                 lanes,
                 vehicle,
                 excitation,
@@ -1153,16 +1274,21 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
                 shp,
                 x_new,
                 y,
+                ring,
                 force,
                 force_prev,
                 diverge,
                 pl,
                 fail,
+                u,
+                ud,
+                udd,
+                dt,
+                nm,
             )
         if status != STATUS_OK:
             fail[0] = step
             return status
-        rail_update(lanes, u, ud, udd, y, dt, gamma, nm)
         qdd_prev[:] = qdd
         if layered:
             support_girder_accelerations(

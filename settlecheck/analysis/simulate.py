@@ -299,6 +299,8 @@ def run_lanes(
     if len(labels) != len(profiles):
         raise ValueError("one label per profile")
     check_stability(numerics, track, veh)
+    if np.any(np.diff(veh.wheel_offset) < 0.0):  # the kernel meets the wheels front to rear
+        raise ValueError("vehicle wheels must be ordered front to rear (non-decreasing wheel_offset)")
     sup = supports if supports is not None else one_layer_supports(len(structure.fast_x), track.k_p, track.c_p)
     check_supports(numerics, track, sup, structure)
     lf = track.spacing
