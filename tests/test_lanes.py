@@ -39,6 +39,7 @@ def _setup(n_profiles):
 
 @pytest.mark.parametrize("n_profiles", [3, 8])
 def test_each_lane_equals_the_single_lane_kernel(n_profiles):
+    # lanes run the one-pass back substitution + contact + update, single runs the separate stages
     veh, st, x, profiles = _setup(n_profiles)
     v, x0, dur = 300 / 3.6, -80.0, 1.6
     num = Numerics()
