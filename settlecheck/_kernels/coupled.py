@@ -605,6 +605,7 @@ def contact_update(
     x_new,
     y,
     ring,
+    col_w,
     force,
     force_prev,
     diverge,
@@ -629,8 +630,9 @@ def contact_update(
     and a row is updated (free displacement plus corrections, :func:`_final_row`) ``half + 4`` rows behind,
     where no wheel left to solve reaches. Each row of the lanes' rail state is so read and written once per
     step instead of once per stage. ``force`` holds the forces of step n on entry and of n+1 on return,
-    ``force_prev`` those of n-1 and then n (the Newton warm start extrapolates them); ``pl`` (8 L, flat) is
-    work space. Returns a status code (``fail`` gets wheel and lane); ``y`` keeps the free displacement."""
+    ``force_prev`` those of n-1 and then n (the Newton warm start extrapolates them); ``col_w`` (2 half + 4)
+    and ``pl`` (8 L, flat) are work space. Returns a status code (``fail`` gets wheel and lane); ``y`` keeps
+    the free displacement."""
     n_lanes = len(lanes)
     back = n_lanes > 1  # a compile-time constant: one lane compiles without the ring
     wheel_dof, wheel_offset, hertz_g, p_static = vehicle[6], vehicle[7], vehicle[8], vehicle[9]
@@ -654,10 +656,17 @@ def contact_update(
                 _final_row(lanes, i + lag, y, ring, mask, u, ud, udd, dt, gamma, a0, a2, a3)
         i_next = min(i_next, 2 * e - 1)
         t_el = e % elems_per_bay
+        s0, s1, s2, s3 = shp[w, 0], shp[w, 1], shp[w, 2], shp[w, 3]
+        for j in range(n_cols):  # the wheel's response column K_eff^-1 N [m/N], the same for every lane
+            col_w[j] = (
+                s0 * resp_cols[t_el, 0, j]
+                + s1 * resp_cols[t_el, 1, j]
+                + s2 * resp_cols[t_el, 2, j]
+                + s3 * resp_cols[t_el, 3, j]
+            )
         gc = 0.0  # compliance N^T K_eff^-1 N of the rail under the wheel [m/N]
         for k in range(4):
-            for m2 in range(4):
-                gc += shp[w, k] * shp[w, m2] * resp_cols[t_el, k, resp_half + m2]
+            gc += shp[w, k] * col_w[resp_half + k]
         xw = x_lead - wheel_offset[w]
         for lane in range(n_lanes):  # compression without this wheel's load: free + the wheels before it
             z_free = 0.0
@@ -685,27 +694,19 @@ def contact_update(
             force_prev[fw] = force[fw]
             force[fw] = pw
             any_load = any_load or pw > 0.0
-        for lane in range(n_lanes):
-            pw = force[w * n_lanes + lane]
-            for k in range(4):
-                pl[4 * n_lanes + k * n_lanes + lane] = pw * shp[w, k]
-        if any_load:
+        if any_load:  # the correction P K_eff^-1 N
             base = 2 * e - resp_half
+            fw = _U(w * n_lanes)
             for j in range(n_cols):
-                r0, r1, r2, r3 = (
-                    resp_cols[t_el, 0, j],
-                    resp_cols[t_el, 1, j],
-                    resp_cols[t_el, 2, j],
-                    resp_cols[t_el, 3, j],
-                )
+                c = col_w[j]
                 if back:  # the ring (no mask otherwise: the loop vectoriser packs the rows of one lane)
                     row = (_U(base + j) & mask) * _U(n_lanes)
                     for lane in range(n_lanes):
-                        ring[row + _U(lane)] = _add_wheel_load(ring[row + _U(lane)], pl, lane, r0, r1, r2, r3)
+                        ring[row + _U(lane)] += force[fw + _U(lane)] * c
                 else:
                     row = _U((base + j) * n_lanes)
                     for lane in range(n_lanes):
-                        y[row + _U(lane)] = _add_wheel_load(y[row + _U(lane)], pl, lane, r0, r1, r2, r3)
+                        y[row + _U(lane)] += force[fw + _U(lane)] * c
     if not back:  # the corrections are in y
         rail_update(lanes, u, ud, udd, y, dt, gamma, nm)
         return STATUS_OK
@@ -716,20 +717,6 @@ def contact_update(
     for i in range(min(lag, n) - 1, -1, -1):
         _final_row(lanes, i, y, ring, mask, u, ud, udd, dt, gamma, a0, a2, a3)
     return STATUS_OK
-
-
-@jit_noalias
-def _add_wheel_load(t, pl, lane, r0, r1, r2, r3):
-    """``t`` plus one lane's response to a wheel's nodal loads ``pl[(4 + k) L + lane]`` through the response
-    column entries r0 .. r3, term by term (one FMA contraction order for any lane count)."""
-    n_lanes = pl.shape[0] // 8
-    return (
-        t
-        + pl[_U(4 * n_lanes + lane)] * r0
-        + pl[_U(5 * n_lanes + lane)] * r1
-        + pl[_U(6 * n_lanes + lane)] * r2
-        + pl[_U(7 * n_lanes + lane)] * r3
-    )
 
 
 @jit_noalias
@@ -1161,6 +1148,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     while ring_rows < 2 * rail_factor[4] + 4:
         ring_rows *= 2
     ring = np.zeros(ring_rows * n_lanes)
+    col_w = np.zeros(2 * rail_factor[4] + 4)
 
     acc = np.zeros(n_v)
     acc_prev = np.zeros(n_v)
@@ -1275,6 +1263,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
                 x_new,
                 y,
                 ring,
+                col_w,
                 force,
                 force_prev,
                 diverge,
