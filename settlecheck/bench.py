@@ -7,8 +7,8 @@ cold compile time, the per-case Python set-up time, the numba/llvmlite versions 
 last lines are ``seconds_per_run_2epb_dt1e-4=``, ``seconds_per_run_2epb=``, ``seconds_per_run_1epb=`` (default
 step), ``seconds_per_lane_run_2epb=`` (8 lanes, default step), ``seconds_per_run_stack_2epb=`` (the sleeper
 layer on the deck, ``sleeper_on_deck_zhai2004``, with its pad alone off the bridge; timed interleaved with the
-one-layer run, whose ratio is printed too), ``spatial_to_vertical_ratio=`` and ``seconds_per_run_spatial=``
-(the same case on the spatial model, default step, with interleaved vertical runs).
+one-layer run; the ratio printed is the median of the per-pair ratios), ``spatial_to_vertical_ratio=`` and
+``seconds_per_run_spatial=`` (the same case on the spatial model, default step, with interleaved vertical runs).
 """
 
 from __future__ import annotations
@@ -150,13 +150,15 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
         t_one.append(_median_run(veh, trk_s, st, px0, [profile], speed, duration, default, 1)[0])
         t_stack.append(_median_run(veh, trk_s, st, px0, [profile], speed, duration, default, 1, sup)[0])
     one, stk = statistics.median(t_one), statistics.median(t_stack)
+    pair_ratios = [b / a for a, b in zip(t_one, t_stack)]
+    ratio = statistics.median(pair_ratios)  # each pair shares the machine's phase; the ratio of medians does not
     echo(
         f"sleeper layer on the deck (sleeper_on_deck_zhai2004), 2 elements/bay, dt = {default.dt:g} s: median "
         f"{stk:.3f} s/run against {one:.3f} s/run for its pad alone, interleaved over {repeats}: ratio "
-        f"{stk / one:.2f} (per-pair ratios {', '.join(f'{b / a:.2f}' for a, b in zip(t_one, t_stack))})"
+        f"{ratio:.2f} (median of the per-pair ratios {', '.join(f'{r:.2f}' for r in pair_ratios)})"
     )
     out["stack"] = stk
-    out["stack_ratio"] = stk / one
+    out["stack_ratio"] = ratio
     from settlecheck._kernels import NOALIAS
 
     echo(f"numba={numba.__version__} llvmlite={llvmlite.__version__} noalias={NOALIAS}")
