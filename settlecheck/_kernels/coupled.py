@@ -631,8 +631,8 @@ def contact_update(
     where no wheel left to solve reaches. Each row of the lanes' rail state is so read and written once per
     step instead of once per stage. ``force`` holds the forces of step n on entry and of n+1 on return,
     ``force_prev`` those of n-1 and then n (the Newton warm start extrapolates them); ``col_w`` (2 half + 4)
-    and ``pl`` (8 L, flat) are work space. Returns a status code (``fail`` gets wheel and lane); ``y`` keeps
-    the free displacement."""
+    and ``pl`` (4 L, flat: the rows of :func:`_hertz_newton_lanes`) are work space. Returns a status code
+    (``fail`` gets wheel and lane); ``y`` keeps the free displacement."""
     n_lanes = len(lanes)
     back = n_lanes > 1  # a compile-time constant: one lane compiles without the ring
     wheel_dof, wheel_offset, hertz_g, p_static = vehicle[6], vehicle[7], vehicle[8], vehicle[9]
@@ -1170,7 +1170,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     qd_new = np.zeros(n_q)
     elem = np.zeros(n_w, dtype=np.int64)
     shp = np.zeros((n_w, 4))
-    pl = np.zeros(8 * n_lanes)
+    pl = np.zeros(4 * n_lanes)
 
     # initial accelerations: the wheels carry the contact force of the initial state (zero at static equilibrium)
     if wheel_shape_functions(x_lead0, x0, wheel_offset, elem_len, n, -4, elem, shp) >= 0:
