@@ -130,6 +130,24 @@ def test_moving_window_equals_fixed_domain():
     assert np.max(np.abs(r1.wheel_force - r2.wheel_force)) <= 200.0
 
 
+@pytest.mark.parametrize("stack", [False, True])
+def test_entering_bay_rests_on_the_girder(stack):
+    """The bays entering the window front take the girder motion (rail and support masses): the peak deck
+    acceleration of every girder then equals the fixed domain's. Entering at rest on the deflected girder kicked
+    its high modes: +16 % on girder 1 at this step (+0.7 % with the sleeper layer)."""
+    from settlecheck.analysis.simulate import run_lanes
+    from settlecheck.bench import _case, _deck_stack_case
+
+    veh, track, st, px0, prof = _case()
+    track, sup = _deck_stack_case(track, st) if stack else (track, None)
+    peaks = []
+    for fixed in (False, True):
+        num = Numerics(dt=2.5e-4, fixed_domain=fixed)
+        res = run_lanes(veh, track, st, px0, 0.025, [prof], 250 / 3.6, -100.0, 2.6, num, None, sup)[0]
+        peaks.append(np.abs(res.girder_acc[:, :2]).max(axis=0))  # the girders the train has crossed
+    assert peaks[0] == pytest.approx(peaks[1], rel=5e-3)
+
+
 def test_window_margin_20_m_equals_40_m():
     veh = train_model(CRH380A.car_sequence(2), "worn")
     st = structure([girder()] * 3, 0.6)

@@ -3,8 +3,8 @@
 Equations and symbols: docs/theory.md, sections 'Vehicle model', 'Rail and fasteners', 'Girders',
 'Wheel–rail contact' and 'Time integration'. One step from t_n to t_{n+1}:
 
-1. :func:`shift_window` -- the rail window moves by whole fastener bays with the train; entering nodes
-   start at rest;
+1. :func:`shift_window` -- the rail window moves by whole fastener bays with the train; the entering bay
+   rests on the girders (:func:`enter_on_girders`; its support masses: :func:`shift_supports`);
 2. :func:`zhai_predict` -- vehicles and girder modes: Zhai's explicit two-step method, psi = phi = 1/2
    (0 on the first step), gives their displacements and velocities at t_{n+1};
 3. :func:`wheel_shape_functions` -- element and Hermite shape functions under each wheel;
@@ -219,7 +219,8 @@ def _back_row(lanes, i, dinv, l1, l2, l3, y):
 
 @jit_noalias
 def shift_window(lanes, u, ud, udd, shift_dofs):
-    """Shift the rail state by ``shift_dofs`` DOFs towards the rear; the entering nodes start at rest."""
+    """Shift the rail state by ``shift_dofs`` DOFs towards the rear; the entering nodes start at rest (then
+    :func:`enter_on_girders` puts them on the girders)."""
     n_lanes = len(lanes)
     n = u.shape[0] // n_lanes
     for i in range(n - shift_dofs):
@@ -233,6 +234,50 @@ def shift_window(lanes, u, ud, udd, shift_dofs):
         u[i] = 0.0
         ud[i] = 0.0
         udd[i] = 0.0
+
+
+@jit_noalias
+def enter_on_girders(lanes, girders, front, elems_per_bay, spacing, q, qd, qdd, u, ud, udd):
+    """The bay that has just entered the front of the rail window (:func:`shift_window`) rests on the girders:
+    its nodes take the girder motion (displacement [m], velocity [m/s], acceleration [m/s^2]) linear between the
+    bay's two fasteners ``front - 1`` and ``front`` (global indices), the rotations their slope [rad].
+
+    The rail ahead of the train follows the girders (the pad carries no load there); a bay entering at rest on a
+    deflected girder would load it with k_p z_b at once, a numerical kick of the girder's highest modes
+    (docs/theory.md, 'Moving window'). On the ground (girder -1) the entering bay is at rest.
+    """
+    n_lanes = len(lanes)
+    fast_girder, fast_phi = girders[0], girders[1]
+    if front >= fast_girder.shape[0] or front < 1:
+        return  # the window has left the fastener grid: the driver stops with STATUS_WINDOW
+    n_m = fast_phi.shape[1]
+    last = u.shape[0] // n_lanes // 2 - 1  # the front node (on fastener ``front``)
+    g0, g1 = fast_girder[front - 1], fast_girder[front]
+    for lane in range(n_lanes):
+        z0 = zd0 = zdd0 = z1 = zd1 = zdd1 = 0.0
+        for m in range(n_m):
+            if g0 >= 0:
+                r = (g0 * n_m + m) * n_lanes + lane
+                ph = fast_phi[front - 1, m]
+                z0 += ph * q[r]
+                zd0 += ph * qd[r]
+                zdd0 += ph * qdd[r]
+            if g1 >= 0:
+                r = (g1 * n_m + m) * n_lanes + lane
+                ph = fast_phi[front, m]
+                z1 += ph * q[r]
+                zd1 += ph * qd[r]
+                zdd1 += ph * qdd[r]
+        for s in range(1, elems_per_bay + 1):
+            f = s / elems_per_bay
+            w = 2 * (last - elems_per_bay + s) * n_lanes + lane
+            t = w + n_lanes
+            u[w] = z0 + f * (z1 - z0)
+            ud[w] = zd0 + f * (zd1 - zd0)
+            udd[w] = zdd0 + f * (zdd1 - zdd0)
+            u[t] = (z1 - z0) / spacing
+            ud[t] = (zd1 - zd0) / spacing
+            udd[t] = (zdd1 - zdd0) / spacing
 
 
 @jit_noalias
@@ -851,9 +896,10 @@ def girder_accelerations(lanes, girders, fast0, shift_dofs, k_p, c_p, u, ud, zb,
 
 
 @jit_noalias
-def shift_supports(lanes, zs, zsd, zsdd):
-    """Shift the support-mass state by one fastener towards the rear, with the rail window; the entering
-    support starts at rest in the unloaded state (z = zd = zdd = 0), like the entering rail nodes."""
+def shift_supports(lanes, girders, front, q, qd, qdd, zs, zsd, zsdd):
+    """Shift the support-mass state by one fastener towards the rear, with the rail window; the masses of the
+    entering seat (on global fastener ``front``) start unloaded on the girder, moving with it (z, zd, zdd of the
+    girder there; at rest on the ground), like the entering rail nodes (:func:`enter_on_girders`)."""
     n_lanes = len(lanes)
     ns = MAX_SUPPORT_MASSES * n_lanes
     n = zs.shape[0]
@@ -861,10 +907,22 @@ def shift_supports(lanes, zs, zsd, zsdd):
         zs[i] = zs[i + ns]
         zsd[i] = zsd[i + ns]
         zsdd[i] = zsdd[i + ns]
-    for i in range(n - ns, n):
-        zs[i] = 0.0
-        zsd[i] = 0.0
-        zsdd[i] = 0.0
+    fast_girder, fast_phi = girders[0], girders[1]
+    g = fast_girder[front] if front < fast_girder.shape[0] else -1
+    n_m = fast_phi.shape[1]
+    for lane in range(n_lanes):
+        z = zd = zdd = 0.0
+        if g >= 0:
+            for m in range(n_m):
+                r = (g * n_m + m) * n_lanes + lane
+                ph = fast_phi[front, m]
+                z += ph * q[r]
+                zd += ph * qd[r]
+                zdd += ph * qdd[r]
+        for i in range(n - ns + lane, n, n_lanes):
+            zs[i] = z
+            zsd[i] = zd
+            zsdd[i] = zdd
 
 
 @jit_noalias
@@ -1202,10 +1260,13 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
         x_lead = x_lead0 + speed * (step + 1) * dt
         while x_lead - x0 > lead_window_offset + spacing:
             shift_window(lanes, u, ud, udd, shift_dofs)
-            if layered:
-                shift_supports(lanes, supports[6], supports[7], supports[8])
             x0 += spacing
             fast0 += 1
+            enter_on_girders(lanes, girders, fast0 + n_fast_win - 1, elems_per_bay, spacing, q, qd, qdd, u, ud, udd)
+            if layered:
+                shift_supports(
+                    lanes, girders, fast0 + n_fast_win - 1, q, qd, qdd, supports[6], supports[7], supports[8]
+                )
         if fast0 + n_fast_win > n_fast_total or fast0 < 0:
             fail[0] = step
             return STATUS_WINDOW

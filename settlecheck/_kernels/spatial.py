@@ -5,7 +5,8 @@ kernel's helpers (:mod:`settlecheck._kernels.coupled`): the two rails are the tw
 (lane 0 = left rail, lane 1 = right rail), once for vertical bending (on the girders) and once for lateral
 bending (on laterally rigid supports), each with its own banded Newmark factor. One step from t_n to t_{n+1}:
 
-1. ``shift_window`` -- both rail windows move by whole fastener bays with the train;
+1. ``shift_window`` -- both rail windows move by whole fastener bays with the train; the vertical rails of the
+   entering bay rest on the girders (``enter_on_girders``), the lateral ones at rest on the ground;
 2. ``zhai_predict`` -- the 35-DOF cars and the girder modes (explicit, Zhai), the Maxwell (series joint)
    damper states by their exact exponential update at the mean velocity of the step;
 3. ``wheel_shape_functions`` -- element and Hermite shape functions under each wheelset (both rails);
@@ -35,6 +36,7 @@ from settlecheck._kernels import STATUS_CONTACT_FORCE, STATUS_NON_FINITE, STATUS
 from settlecheck._kernels.coupled import (
     _hertz_newton,
     _interp_lane,
+    enter_on_girders,
     fastener_loads,
     girder_accelerations,
     newmark_coefficients,
@@ -546,6 +548,7 @@ def spatial_kernel(vehicle, contact, rail_z, rail_y, girders, ground, excitation
             shift_window(RAILS, uy, udy, uddy, shift_dofs)
             x0 += spacing
             fast0 += 1
+            enter_on_girders(RAILS, girders, fast0 + n_fast_win - 1, epb, spacing, q, qd, qdd, uz, udz, uddz)
         if fast0 + n_fast_win > n_fast_total or fast0 < 0:
             fail[0] = step
             return STATUS_WINDOW
