@@ -41,7 +41,7 @@ def test_minimal_project_in_si():
     p = parse_project(MINIMAL)
     assert p.fleet[0].speeds == pytest.approx((300 / 3.6,))
     assert p.line[0].settlement_range == pytest.approx((0.0, 0.030))
-    assert p.analysis.dt == 2e-4 and p.analysis.elements_per_bay == 2
+    assert p.analysis.dt == 2.5e-4 and p.analysis.elements_per_bay == 2
 
 
 BAD = [

@@ -169,7 +169,7 @@ def test_hunting_follows_the_linear_critical_speed(setup):
 
 
 def test_time_step_convergence_of_the_lateral_indices(setup):
-    """Q/P, wheelset lateral force and car-body lateral acceleration at the default dt = 2e-4 s against 5e-5 s
+    """Q/P, wheelset lateral force and car-body lateral acceleration at the default dt = 2.5e-4 s against 5e-5 s
     (the four TB/T 3352 components on both rails over 3 x 32 m girders, 300 km/h)."""
     x, st = _line(setup, 3, 500.0)
     exc = rail_excitation(*(_sample(f"tbt3352_{c}", x, k) for k, c in enumerate(COMPONENTS)))
@@ -177,7 +177,9 @@ def test_time_step_convergence_of_the_lateral_indices(setup):
     ca = contact_arrays(setup["table"])
     zone = (0.0, 3 * 32.6)
     out = {}
-    for dt in (2e-4, 5e-5):
+    default = Numerics().dt
+    assert default == 2.5e-4
+    for dt in (default, 5e-5):
         res = run_spatial(
             tr, ca, setup["track"], setup["lateral"], st, x[0], DX, exc, 300 / 3.6, -40.0, 2.6, Numerics(dt=dt)
         )
@@ -187,7 +189,7 @@ def test_time_step_convergence_of_the_lateral_indices(setup):
             ix.carbody_lateral_acceleration(res, zone),
         )
     for k, tol in enumerate(TOLERANCES):
-        assert out[2e-4][k] == pytest.approx(out[5e-5][k], rel=tol)
+        assert out[default][k] == pytest.approx(out[5e-5][k], rel=tol)
 
 
 COMPONENTS = ("vertical", "alignment", "cross_level", "gauge")

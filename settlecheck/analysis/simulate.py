@@ -45,8 +45,8 @@ spring linearised at P0; the contact itself is implicit in the rail (see :func:`
 
 TRAPEZOIDAL_DT_LIMIT = 2e-4
 """Largest accepted time step [s] with a rail Newmark gamma below :data:`DISSIPATIVE_GAMMA`. The trapezoidal
-rule has no numerical damping, and the front end of the moving window (nodes entering at rest) then grows
-unstable: on the 8-car benchmark (10 x 32 m, CRH380A) it diverged at 2.5e-4 s (2 elements per bay,
+rule has no numerical damping, and the front end of the moving window (its free end, where bays enter) then
+grows unstable: on the 8-car benchmark (10 x 32 m, CRH380A) it diverged at 2.5e-4 s (2 elements per bay,
 350 km/h; a 191 kN wheel-force spike at 300 km/h) and at 5e-4 s (1 element per bay, 350 km/h); stable
 at 2e-4 s on both meshes, 250-350 km/h (tests/validation/test_time_step_convergence.py)."""
 DISSIPATIVE_GAMMA = 0.505

@@ -288,7 +288,7 @@ class RulesSpec:
 class AnalysisSpec:
     """Numerical settings."""
 
-    dt: float = spec("dt_s", gt=0, le=1e-3, default=2e-4, doc="time step")
+    dt: float = spec("dt_s", gt=0, le=1e-3, default=2.5e-4, doc="time step")
     rail_newmark_gamma: float = spec(
         "rail_newmark_gamma", ge=0.5, le=0.6, default=0.505, doc="Newmark gamma of the rail (0.5: no numerical damping)"
     )

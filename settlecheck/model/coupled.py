@@ -118,7 +118,7 @@ class Numerics:
     rail_gamma, rail_beta : float
         Newmark parameters of the rail [-]; gamma = 1/2, beta = 1/4 is the trapezoidal rule, gamma > 1/2 with
         beta = (gamma + 1/2)^2 / 4 is slightly dissipative at high frequencies (the default, 0.505, with dt =
-        2e-4 s: every index within 0.4 % of a dt = 2.5e-5 s reference on the benchmark cases).
+        2.5e-4 s: every index within 0.5 % of a dt = 2.5e-5 s reference on the benchmark cases).
     contact : {'hertz', 'rigid'}
         Wheel-rail contact: the Hertz spring, or rigid contact (the wheel follows rail + profile while the force
         is compressive, the wheelsets implicit with the rail; docs/theory.md, 'Wheel–rail contact').

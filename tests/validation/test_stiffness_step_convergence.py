@@ -6,8 +6,9 @@ Problem: one CRH380A car at 300 km/h on smooth track over two 32 m girders: the 
 The only excitations are the stiffness steps at the abutments, the discrete supports and the girders. Extremes
 of P - P0 over the wheels within 10 m of the entry abutment, outputs block-averaged at 2000 Hz for every step.
 
-Asserted: the extremes at dt = 2e-4 s (the default) lie within 1e-3 P0 of a dt = 2.5e-5 s reference and the
-error falls at least by 3 per halving twice (second order); 2 and 4 rail elements per bay agree within 5e-3 P0,
+Asserted: the extremes at dt = 2.5e-4 s (the default) lie within 1e-3 P0 of a dt = 2.5e-5 s reference (7.9e-4
+measured; 7.4e-4 at 2e-4 s) and from 2e-4 s the error falls at least by 3 per halving twice (second order; 4.1
+and 3.3 measured); 2 and 4 rail elements per bay agree within 5e-3 P0,
 closer than 1 and 2 do (mesh convergence).
 """
 
@@ -48,8 +49,11 @@ def step_case():
 
 def test_wheel_force_extremes_at_the_stiffness_step_converge_in_dt(step_case):
     ref = step_case(2.5e-5, 2)
+    default = Numerics().dt
+    assert default == 2.5e-4
+    assert np.max(np.abs(step_case(default, 2) - ref)) < 1e-3
+    # the order, on steps whose output blocks line up (2, 4, 8 steps per 2000 Hz sample)
     err = [np.max(np.abs(step_case(dt, 2) - ref)) for dt in (2e-4, 1e-4, 5e-5)]
-    assert err[0] < 1e-3
     assert err[0] > 3 * err[1] and err[1] > 3 * err[2]
     # the step is felt: the wheel unloads by several kN where the stiffness changes
     assert ref[1] < -0.05

@@ -139,7 +139,8 @@ def test_pad_must_be_uniform_and_support_masses_within_the_coupling_limit():
         _run(veh, st, x, prof, sup)
     light = dataclasses.replace(EMB, layers=(dataclasses.replace(EMB.layers[0], mass_below=1.0),) + EMB.layers[1:])
     sup = C.support_stacks((light,), np.zeros(len(st.fast_x), dtype=np.int64))
-    with pytest.raises(NumericalError, match=r"dt\*sqrt\(k/m\) = 1\.6"):
+    ratio = Numerics().dt * math.sqrt(EMB.layers[0].stiffness / 1.0)  # 2.02 at the default step
+    with pytest.raises(NumericalError, match=rf"dt\*sqrt\(k/m\) = {ratio:.2f} > 1"):
         _run(veh, st, x, prof, sup)
 
 

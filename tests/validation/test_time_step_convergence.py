@@ -1,7 +1,7 @@
 """Time step of the coupled model: convergence of every index and the stability limits of the rail integrator.
 
 Reference: the same model at dt = 2.5e-5 s. Cases: the kernel benchmark (8-car CRH380A on ten 32 m girders,
-settled middle pier + TB/T 3352 irregularity, 5 s) on both rail meshes. The default step (2e-4 s with the
+settled middle pier + TB/T 3352 irregularity, 5 s) on both rail meshes. The default step (2.5e-4 s with the
 slightly dissipative rail Newmark gamma = 0.505, beta = (gamma + 1/2)^2 / 4: N. M. Newmark, A method of
 computation for structural dynamics, J. Eng. Mech. Div. ASCE 85 (1959) 67-94, doi:10.1061/JMCEA3.0000098) must give
 every index within 0.5 % of the reference. The non-dissipative trapezoidal rule (gamma = 1/2) lets the
@@ -36,10 +36,10 @@ def _indices(kmh, dt, epb, gamma=0.505):
     return ix.summary(res, ZONE) | {"sperling": ix.sperling_index(res, ZONE)}
 
 
-@pytest.mark.parametrize("epb,kmh", [(2, 350), (1, 350), (2, 250)])
+@pytest.mark.parametrize("epb,kmh", [(2, 350), (1, 350), (2, 300), (2, 250), (1, 250)])
 def test_default_time_step_converged(epb, kmh):
     default = sim.Numerics()
-    assert (default.dt, default.rail_gamma) == (2e-4, 0.505)
+    assert (default.dt, default.rail_gamma) == (2.5e-4, 0.505)
     ref = _indices(kmh, REFERENCE_DT, epb)
     got = _indices(kmh, default.dt, epb, default.rail_gamma)
     for name, value in ref.items():
