@@ -297,6 +297,13 @@ def simulate(project, train, speed_kmh, settlement_mm, realization, line_name, o
     click.echo(f"deck (girder mid-span) acceleration:        {s['deck_acc_m_s2']:.4f} m/s^2")
     click.echo(f"girder mid-span displacement:               {s['girder_disp_mm']:.3f} mm")
     click.echo(f"rail displacement under wheel 1:            {s['rail_disp_mm']:.3f} mm")
+    if "derailment_coefficient" in s:  # the spatial model
+        click.echo(f"derailment coefficient Y/Q:                 {s['derailment_coefficient']:.4f}")
+        click.echo(f"wheelset lateral force:                     {s['wheelset_lateral_force_kN']:.2f} kN")
+        click.echo(
+            f"car-body lateral acceleration, over bogie:  {s['carbody_lat_acc_bogie_m_s2']:.4f} m/s^2 "
+            f"({to_g(s['carbody_lat_acc_bogie_m_s2']):.4f} g)"
+        )
     click.echo(f"wrote {paths[0].with_suffix('')}.csv, .npz, .svg")
 
 

@@ -102,6 +102,8 @@ def test_profile_covering_the_path_is_accepted(tmp_path):
         ("elements_per_bay = 3", ["analysis", "elements_per_bay = 3", "refused"]),
         # dt = 1e-3 s: dt sqrt(k_H / m_w) = 1.2 for the 950 kg wheelset of the CRH380A, the explicit wheelset diverges
         ("dt_s = 1e-3", ["analysis", "dt_s = 0.001", "refused"]),
+        # the contact response columns reach 5.4 m beyond a wheel at the default step (analysis.simulate.contact_reach)
+        ("window_margin_m = 6.0", ["analysis.window_margin_m", "value 6 refused", "use window_margin_m >= 8 m"]),
     ],
 )
 def test_validate_refuses_unstable_numerics_like_run(tmp_path, change, needles):

@@ -37,12 +37,13 @@ def _setup(n_profiles):
     return veh, st, x, profiles
 
 
-@pytest.mark.parametrize("n_profiles", [3, 8])
-def test_each_lane_equals_the_single_lane_kernel(n_profiles):
-    # lanes run the one-pass back substitution + contact + update, single runs the separate stages
+@pytest.mark.parametrize("n_profiles,margin", [(3, 15.0), (8, 15.0), (8, 7.5)])
+def test_each_lane_equals_the_single_lane_kernel(n_profiles, margin):
+    # lanes run the one-pass back substitution + contact + update, single runs the separate stages; at the
+    # 7.5 m margin the response columns of the last wheels (5.4 m) reach within 2 m of the window's rear
     veh, st, x, profiles = _setup(n_profiles)
     v, x0, dur = 300 / 3.6, -80.0, 1.6
-    num = Numerics()
+    num = Numerics(window_margin=margin)
     lanes = run_lanes(
         veh, chn60_track(), st, x[0], 0.025, profiles, v, x0, dur, num, [f"p{k}" for k in range(n_profiles)]
     )

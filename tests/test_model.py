@@ -148,18 +148,19 @@ def test_entering_bay_rests_on_the_girder(stack):
     assert peaks[0] == pytest.approx(peaks[1], rel=5e-3)
 
 
-def test_window_margin_20_m_equals_40_m():
+def test_window_margin_15_m_equals_40_m():
     veh = train_model(CRH380A.car_sequence(2), "worn")
     st = structure([girder()] * 3, 0.6)
     x = np.arange(-600, 900, 0.025)
     prof = 2e-3 * np.sin(2 * np.pi * x / 23.0)
     zone = (-30.0, 3 * 32.7 + 30.0)
     out = {}
-    for m in (20.0, 40.0):
+    assert Numerics().window_margin == 15.0
+    for m in (15.0, 40.0):
         res = run(veh, chn60_track(), st, x[0], 0.025, prof, 300 / 3.6, -80.0, 2.4, Numerics(window_margin=m), "m")
         out[m] = ix.summary(res, zone)
     for k, v in out[40.0].items():
-        assert out[20.0][k] == pytest.approx(v, rel=2e-3), k
+        assert out[15.0][k] == pytest.approx(v, rel=5e-4), k
 
 
 def test_response_linear_in_small_settlement():

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -221,3 +222,20 @@ def test_spatial_report_sections_describe_the_spatial_model(tmp_path):
     assert "TW: needs girder torsion" in rec and "spatial (lateral)" not in rec
     lim = " ".join(_limitations(res, data))
     assert "laterally rigid" in lim and "single-point" in lim and "bump stops" in lim
+
+
+def test_simulate_prints_and_writes_the_lateral_channels(tmp_path):
+    f = tmp_path / "sim.toml"
+    f.write_text(one_car_project(name="sim", speeds="300", realizations=1, extra=SPATIAL))
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["simulate", str(f), "--train", "CRH380A", "--speed", "300", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    for line in ("derailment coefficient Y/Q", "wheelset lateral force", "car-body lateral acceleration"):
+        assert line in r.output, line
+    npz = np.load(next(out.glob("*.npz")))
+    n_wheels = npz["wheel_force"].shape[1]  # every wheel of the spatial model: left and right
+    assert npz["wheel_lateral_force"].shape[1] == n_wheels == 2 * npz["wheelset_shift"].shape[1] == 8
+    assert npz["carbody_lat_acc"].shape[1:] == (1, 3) and np.abs(npz["carbody_lat_acc"]).max() > 0
+    head = next(out.glob("*.csv")).read_text().splitlines()[0].split(",")
+    assert "car1_front_bogie_lat_acc_m_s2" in head and "wheel8_lateral_force_kN" in head
+    assert head[-1] == "wheelset4_lateral_shift_mm"

@@ -297,12 +297,13 @@ def zhai_predict(lanes, x, v, a, a_prev, psi, dt, x_new, v_new):
 def wheel_shape_functions(x_lead, x0, wheel_offset, elem_len, n_dof, resp_half, elem, shp):
     """Element and Hermite shape functions (w1, theta1, w2, theta2) under each wheel at t_{n+1}.
 
-    Returns the first wheel whose response columns leave the window, or -1.
+    Returns the first wheel whose response columns (DOFs 2e - resp_half .. 2e + 3 + resp_half of its element e)
+    leave the window, or -1; ``resp_half = 0`` checks the element alone.
     """
     for w in range(wheel_offset.shape[0]):
         p = (x_lead - wheel_offset[w] - x0) / elem_len
         e = int(math.floor(p))
-        if e - resp_half < 0 or 2 * e + 4 + resp_half > n_dof:
+        if 2 * e - resp_half < 0 or 2 * e + 4 + resp_half > n_dof:
             return w
         xi = p - e
         xi2 = xi * xi
@@ -1231,7 +1232,7 @@ def simulate_kernel(lanes, vehicle, rail_factor, girders, excitation, motion, st
     pl = np.zeros(4 * n_lanes)
 
     # initial accelerations: the wheels carry the contact force of the initial state (zero at static equilibrium)
-    if wheel_shape_functions(x_lead0, x0, wheel_offset, elem_len, n, -4, elem, shp) >= 0:
+    if wheel_shape_functions(x_lead0, x0, wheel_offset, elem_len, n, 0, elem, shp) >= 0:
         fail[0] = 0
         return STATUS_WINDOW
     for w in range(n_w):

@@ -25,7 +25,7 @@ import numpy as np
 
 from settlecheck.analysis.cases import evaluation_zone, numerics_of, structure_of, supports_of, track_of
 from settlecheck.analysis.context import PROFILE_DX, StudyContext, build_context
-from settlecheck.analysis.simulate import check_stability, check_supports
+from settlecheck.analysis.simulate import check_stability, check_supports, check_window_margin
 from settlecheck.config.project import ResolvedProject
 from settlecheck.config.variants import affected_trains
 from settlecheck.errors import InputError, NumericalError
@@ -196,6 +196,10 @@ def check_numerics(ctx: StudyContext) -> None:
                 "analysis",
                 f"dt_s = {a.dt:g}, elements_per_bay = {a.elements_per_bay} refused for train {name}: {exc}",
             ) from None
+    try:
+        check_window_margin(numerics, track)
+    except NumericalError as exc:
+        raise InputError(ctx.rp.file, "analysis.window_margin_m", f"value {a.window_margin:g} refused: {exc}") from None
     for lc in ctx.lines.values():
         sup = supports_of(lc)
         if sup is None:

@@ -205,6 +205,46 @@ def _factor(ei, m, k_p, c_p, spacing, epb, n_bays, dt, gamma=0.5, beta=0.25):
     return win, lower, dinv, cols, half
 
 
+CONTACT_REACH_BAYS = 200
+"""Bays of the window on which :func:`contact_reach` measures the response columns (any window much longer
+than the columns gives the same columns) [-]."""
+
+
+def contact_reach(numerics: Numerics, track: TrackModel) -> float:
+    """Length [m] of rail beyond a wheel's element that its contact response columns cover (the columns of
+    K_eff^-1 down to 1e-9 of their peak: 5.4 m for CHN60 at the default step, longer for larger steps)."""
+    win, _lower, _dinv, _cols, half = _factor(
+        track.ei,
+        track.mass_per_length,
+        track.k_p,
+        track.c_p,
+        track.spacing,
+        numerics.elements_per_bay,
+        CONTACT_REACH_BAYS,
+        numerics.dt,
+        numerics.rail_gamma,
+        numerics.rail_beta,
+    )
+    return half / 2 * win.element_length
+
+
+def check_window_margin(numerics: Numerics, track: TrackModel) -> None:
+    """Refuse a window margin that cannot hold the wheels' contact response columns: between two window
+    shifts the leading wheel comes up to two bays closer to the window front than the margin, and its element
+    plus the columns must stay inside (the kernel would stop at the first step otherwise)."""
+    if numerics.fixed_domain:
+        return
+    reach = contact_reach(numerics, track)
+    need = reach + 2 * track.spacing + 2 * track.spacing / numerics.elements_per_bay
+    if numerics.window_margin < need:
+        raise NumericalError(
+            f"window_margin_m = {numerics.window_margin:g} m is too short: the contact response columns of the rail "
+            f"reach {reach:.1f} m beyond a wheel at dt = {numerics.dt:g} s with {numerics.elements_per_bay} elements "
+            f"per bay, and the leading wheel comes up to two bays closer to the window front; use window_margin_m "
+            f">= {math.ceil(need)} m"
+        )
+
+
 @functools.lru_cache(maxsize=16)
 def _twisted(ei, m, k_p, c_p, spacing, epb, n_bays, dt, gamma=0.5, beta=0.25):
     """The twisted factor of the effective rail matrix of :func:`_factor` (single-lane rail step, cached)."""
@@ -303,6 +343,7 @@ def run_lanes(
         raise ValueError("vehicle wheels must be ordered front to rear (non-decreasing wheel_offset)")
     sup = supports if supports is not None else one_layer_supports(len(structure.fast_x), track.k_p, track.c_p)
     check_supports(numerics, track, sup, structure)
+    check_window_margin(numerics, track)
     lf = track.spacing
     try:
         lay = window_layout(veh, lf, structure, numerics, speed, x_lead0, duration)

@@ -297,7 +297,7 @@ class AnalysisSpec:
     )
     elements_per_bay: int = spec("elements_per_bay", ge=1, le=4, default=2, doc="rail elements per fastener bay")
     window_margin: float = spec(
-        "window_margin_m", ge=5, le=200, default=20.0, doc="rail window beyond the first and last wheel"
+        "window_margin_m", ge=5, le=200, default=15.0, doc="rail window beyond the first and last wheel"
     )
     run_in: float = spec("run_in_m", ge=0, default=80.0, doc="plain track before the first girder")
     evaluation_margin: float = spec(

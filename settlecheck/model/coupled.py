@@ -107,8 +107,9 @@ class Numerics:
     elements_per_bay : int
         Rail elements per fastener bay (1, 2 or 4).
     window_margin : float
-        Rail window beyond the first and the last wheel [m]; 20 m changes the indices by less than 2e-3
-        relative against 40 m (tested); 10 m is too short for the contact response columns.
+        Rail window beyond the first and the last wheel [m]; 15 m changes the indices by less than 5e-4
+        relative against 40 m (tested). It must hold the wheels' contact response columns (5.4 m at the
+        default step, 9.9 m at dt = 1e-3 s; a shorter window is refused).
     output_rate : float
         Rate of the stored (block-averaged) time histories [Hz].
     divergence_factor : float

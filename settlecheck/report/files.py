@@ -73,6 +73,17 @@ def time_history_columns(res: SimulationResult) -> tuple[np.ndarray, list[str]]:
         names += [f"girder{g + 1}_mid_disp_mm", f"girder{g + 1}_mid_acc_m_s2"]
     cols.append(to_mm(res.rail_disp))
     names.append("rail_disp_under_wheel1_mm")
+    if hasattr(res, "wheel_lateral_force"):  # the spatial model's lateral channels
+        for c in range(n_cars):
+            for k, loc in enumerate(("centre", "front_bogie", "rear_bogie")):
+                cols.append(res.carbody_lat_acc[:, c, k])
+                names.append(f"car{c + 1}_{loc}_lat_acc_m_s2")
+        for w in range(res.wheel_lateral_force.shape[1]):
+            cols.append(to_kn(res.wheel_lateral_force[:, w]))
+            names.append(f"wheel{w + 1}_lateral_force_kN")
+        for ws in range(res.wheelset_shift.shape[1]):
+            cols.append(to_mm(res.wheelset_shift[:, ws]))
+            names.append(f"wheelset{ws + 1}_lateral_shift_mm")
     return np.column_stack(cols), names
 
 
@@ -82,8 +93,16 @@ def write_simulation(res: SimulationResult, case: Case, outdir: Path) -> list[Pa
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     stem = out / f"sim_{case_tag(case)}"
+    lateral = {}
+    if hasattr(res, "wheel_lateral_force"):  # the spatial model's lateral channels
+        lateral = dict(
+            wheel_lateral_force=res.wheel_lateral_force,
+            carbody_lat_acc=res.carbody_lat_acc,
+            wheelset_shift=res.wheelset_shift,
+        )
     np.savez_compressed(
         stem.with_suffix(".npz"),
+        **lateral,
         t=res.t,
         x_lead=res.x_lead,
         carbody_acc=res.carbody_acc,
