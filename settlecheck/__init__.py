@@ -16,10 +16,10 @@ The Python API (docs/api.md)::
 The names below are imported on first use, so ``import settlecheck`` stays light.
 """
 
-__version__ = "0.2.0"
-MODEL_VERSION = "vertical-2"
+__version__ = "0.3.0"
+MODEL_VERSION = "vertical-3"
 """Bumped whenever a change alters numbers; part of every cache key."""
-SPATIAL_MODEL_VERSION = "spatial-1"
+SPATIAL_MODEL_VERSION = "spatial-2"
 """Version of the spatial model (``[analysis] model = "spatial"``), recorded as ``MODEL_VERSION+SPATIAL_MODEL_VERSION``
 in the results and in the result cache key of spatial studies."""
 
