@@ -577,6 +577,11 @@ class IrregularityCheck:
     tolerance : float
         Stated relative tolerance [-]: twice the predicted relative scatter of the RMS of a Gaussian sample
         over that length (about a 95 % band).
+    component : str
+        Irregularity component: ``vertical`` (the vertical profile), or on the spatial model also
+        ``alignment``, ``cross_level``, ``gauge`` (each against its own spectrum).
+    spectrum : str
+        Library id of the spectrum of the target.
     """
 
     line: str
@@ -585,6 +590,8 @@ class IrregularityCheck:
     target: float
     zone_length: float
     tolerance: float
+    component: str = "vertical"
+    spectrum: str = ""
 
     @property
     def ratio(self) -> float:
@@ -601,6 +608,8 @@ class IrregularityCheck:
         return {
             "girder": self.line,
             "realization": self.realization,
+            "component": self.component,
+            "spectrum": self.spectrum,
             "rms_mm": _mm(self.rms),
             "target_rms_mm": _mm(self.target),
             "ratio": self.ratio,

@@ -17,7 +17,7 @@ from settlecheck.analysis import sweep
 from settlecheck.analysis.admissible import admissible_speed
 from settlecheck.analysis.cache import ResultCache, task_key
 from settlecheck.analysis.cases import Case, evaluation_zone, run_case
-from settlecheck.analysis.context import StudyContext, build_context
+from settlecheck.analysis.context import PROFILE_DX, StudyContext, build_context, spatial_spectra
 from settlecheck.analysis.execution import Task, run_tasks
 from settlecheck.analysis.results import CriticalSettlement, GroupResult, RealizationResult, Verification
 from settlecheck.analysis.simulate import SimulationResult
@@ -334,20 +334,29 @@ def measuring_point_rows(characteristic, companion_rows, crit: dict) -> list[Mea
 
 
 def irregularity_checks(rp, ctx: StudyContext) -> list[IrregularityCheck]:
-    """RMS of every realization's sample over each line's evaluation zone against the spectrum's target."""
+    """RMS of every realization's sample over each line's evaluation zone against the spectrum's target: the
+    vertical profile, and on the spatial model with lateral excitation every lateral component too."""
     if rp.spectrum is None:
         return []
     band = tuple(rp.project.track.irregularity.band)
-    target = irregularity.target_rms(rp.spectrum, band)
+    spectra = {"vertical": rp.spectrum}
+    if rp.project.analysis.model == "spatial" and rp.project.analysis.lateral_excitation:
+        spectra |= {c: sp for c, sp in spatial_spectra(rp).items() if sp is not None}
     out = []
     for name, lc in ctx.lines.items():
         zone = evaluation_zone(lc)
         length = zone[1] - zone[0]
-        tol = 2.0 * irregularity.rms_scatter(rp.spectrum, band, length)
-        for real in sweep.realizations(rp):
-            sample = lc.irregularity(real)
-            rms = irregularity.band_rms_in_zone(sample, band, zone)
-            out.append(IrregularityCheck(name, real, rms, target, length, tol))
+        for component, sp in spectra.items():
+            target = irregularity.target_rms(sp, band)
+            tol = 2.0 * irregularity.rms_scatter(sp, band, length)
+            for real in sweep.realizations(rp):
+                if component == "vertical":
+                    sample = lc.irregularity(real)
+                else:
+                    z = lc.lateral_component(component, real)
+                    sample = irregularity.ProfileSample(lc.profile_x[0], PROFILE_DX, z)
+                rms = irregularity.band_rms_in_zone(sample, band, zone)
+                out.append(IrregularityCheck(name, real, rms, target, length, tol, component, sp.id))
     return out
 
 

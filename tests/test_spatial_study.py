@@ -44,6 +44,17 @@ def test_lateral_rules_are_evaluated(spatial_results):
     assert not not_evaluated & set(LATERAL)
 
 
+def test_every_irregularity_component_is_checked_against_its_spectrum(spatial_results):
+    # TB/T 3352-2014, 2-120 m: vertical 0.715, alignment 0.534, cross level 0.449, gauge 0.326 mm
+    targets = {"vertical": 0.715, "alignment": 0.534, "cross_level": 0.449, "gauge": 0.326}
+    checks = spatial_results["irregularity_checks"]
+    assert {c["component"]: c["spectrum"] for c in checks} == {k: f"tbt3352_{k}" for k in targets}
+    for c in checks:
+        assert c["target_rms_mm"] == pytest.approx(targets[c["component"]], abs=0.002), c["component"]
+        assert 0.2 < c["ratio"] < 2.0
+    assert len({c["rms_mm"] for c in checks}) == 4  # each component its own sample
+
+
 def test_vertical_model_still_lists_the_lateral_rules_as_not_evaluated(tmp_path):
     from settlecheck.rules.evaluate import active_rules
     from settlecheck.rules.registry import RuleRegistry

@@ -155,9 +155,11 @@ def _limitations(res: dict, data_sets: list[dict]) -> list[str]:
     if checks:
         ratios = [c["ratio"] for c in checks]
         outside = [c for c in checks if not c["within_tolerance"]]
+        components = list(dict.fromkeys(c.get("component", "vertical") for c in checks))
+        of = f" ({', '.join(c.replace('_', ' ') for c in components)})" if len(components) > 1 else ""
         text = (
-            f"The {len(checks)} irregularity sample(s) have a band RMS of {min(ratios):.2f}–{max(ratios):.2f} times "
-            f"the target over the evaluation zone"
+            f"The {len(checks)} irregularity sample(s){of} have a band RMS of {min(ratios):.2f}–{max(ratios):.2f} "
+            "times their target over the evaluation zone"
         )
         text += (
             f"; {len(outside)} lie outside the stated tolerance." if outside else ", all within the stated tolerance."
