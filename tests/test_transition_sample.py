@@ -30,6 +30,15 @@ def test_transition_sample_runs_end_to_end_with_the_wheel_forces_across_the_tran
     assert (out / "report.pdf").stat().st_size > 10_000
     res = json.loads((out / "results.json").read_text())
     assert res["rules"]
+    # the extremes at each boundary: the stiffness step unloads the wheels far more than the plain track before it
+    table = html[html.index('id="transition-extremes"') :]
+    table = table[: table.index("</table>")]
+    rows = [re.findall(r"<td[^>]*>([^<]*)</td>", r) for r in table.split("<tr>")[2:]]
+    assert [r[0] for r in rows] == ["0.0", "97.8"]
+    for r in rows:
+        unloading, before = float(r[5]), float(r[8])
+        assert unloading > 0.05 and unloading > 3 * before
+        assert float(r[2]) > 65.0 > float(r[3])  # max P above, min P below the static 65 kN
 
 
 def test_evaluation_zone_covers_the_section_boundaries(tmp_path):

@@ -263,6 +263,11 @@ def _history(num, study, res: dict, governing_case, governing_result) -> dict | 
     return history
 
 
+TRANSITION_WINDOW_M = 10.0
+"""Half width [m] of the stretch around a track-section boundary over which the report takes the wheel-force
+extremes (the stretch of the stiffness-step convergence test)."""
+
+
 def _transition(num, study) -> dict | None:
     """The numbered figure of the wheel forces across the track sections (None without sections)."""
     h = sections.transition_run(study)
@@ -274,10 +279,22 @@ def _transition(num, study) -> dict | None:
         f"{h['speed_kmh']:g} km/h, line {h['line']}, smooth track, settlement {h['settlement_mm']:.4g} mm. "
         "Shaded: evaluation zone; red dashed: section boundary (stiffness step); thin verticals: supports."
     )
+    figure = num.figure("transition", caption, figures.transition_wheel_forces(h), "history")
+    rows = sections.boundary_extremes(h, TRANSITION_WINDOW_M)
+    table = num.table(
+        "transition_extremes",
+        f"Wheel-rail force extremes of the run of {figure['label']} at each track-section boundary: over the "
+        f"first car's wheels within ±{TRANSITION_WINDOW_M:g} m of the boundary, and for comparison over "
+        f"{TRANSITION_WINDOW_M:g}–{2 * TRANSITION_WINDOW_M:g} m before it (the plain section the train comes from).",
+        "history",
+    )
     return {
-        "figure": num.figure("transition", caption, figures.transition_wheel_forces(h), "history"),
+        "figure": figure,
+        "table": table,
+        "rows": rows,
         "boundaries": h["boundaries"],
         "zone": h["zone"],
+        "p0_kN": h["p0_kN"],
     }
 
 

@@ -684,6 +684,29 @@ def transition_run(study) -> dict | None:
     }
 
 
+def boundary_extremes(h: dict, window: float) -> list[dict]:
+    """Wheel-force extremes at each track-section boundary of :func:`transition_run`'s run [kN, -].
+
+    For every boundary x_b: the largest and smallest force over the wheels of the first car while within
+    ``window`` [m] of x_b (``at``), and over ``window`` .. 2 ``window`` before it (``before``, the section the
+    train comes from), with the dynamic factor P_max / P0 and the unloading rate (P0 - P_min) / P0.
+    """
+    x = np.concatenate([np.asarray(v) for v in h["x_wheel"].values()])
+    p = np.concatenate([np.asarray(v) for v in h["wheel_kN"].values()])
+    p0 = h["p0_kN"]
+    rows = []
+    for xb, before, after in h["boundaries"]:
+        row = {"x_m": float(xb), "from_stack": before, "to_stack": after}
+        for key, sel in (("at", np.abs(x - xb) <= window), ("before", (x >= xb - 2 * window) & (x < xb - window))):
+            if not sel.any():
+                row[key] = None
+                continue
+            hi, lo = float(p[sel].max()), float(p[sel].min())
+            row[key] = {"max_kN": hi, "min_kN": lo, "factor": hi / p0, "unloading": (p0 - lo) / p0}
+        rows.append(row)
+    return rows
+
+
 SPATIAL_PARAMETERS = (
     ("car_body_roll_inertia", "car-body roll inertia J_cx", "kg m²", 1.0, "{:,.0f}"),
     ("car_body_yaw_inertia", "car-body yaw inertia J_cz", "kg m²", 1.0, "{:,.0f}"),
