@@ -200,7 +200,7 @@ def test_variant_band_tornado_and_location_tables(report):
     rms = doc.rows["irregularity-rms"][1:]
     assert len(rms) == len(res["irregularity_checks"]) == 2
     for row, c in zip(rms, res["irregularity_checks"]):
-        assert row[1] == "vertical" and row[5] == f"{c['ratio']:.3f}"
+        assert row[1] == f"vertical{c['spectrum']}" and row[5] == f"{c['ratio']:.3f}"  # component, spectrum
         assert row[8] == ("yes" if c["within_tolerance"] else "no")
     spread = doc.rows["spread"][1:]
     assert spread and all(r[3] == "2 (2)" for r in spread)

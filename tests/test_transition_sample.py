@@ -30,6 +30,15 @@ def test_transition_sample_runs_end_to_end_with_the_wheel_forces_across_the_tran
     assert (out / "report.pdf").stat().st_size > 10_000
     res = json.loads((out / "results.json").read_text())
     assert res["rules"]
+    # the rules table: the ballasted-track static rules are not checked on this ballastless-deck study
+    rules = html[html.index('id="rules-table"') :]
+    rules = rules[: rules.index("</table>")]
+    status = {}
+    for r in rules.split("<tr>")[2:]:
+        cells = [re.sub(r"<[^>]+>", "", c) for c in re.findall(r"<td[^>]*>(.*?)</td>", r, flags=re.S)]
+        status[cells[0]] = cells[-1]
+    assert status["CN.TB10621.SETTLE_DIFF_BAL"] == "not applicable to this study's track type"
+    assert status["CN.TB10621.SETTLE_DIFF_SLAB"].startswith("static check (Section 1, Table")
     # the extremes at each boundary: the stiffness step unloads the wheels far more than the plain track before it
     table = html[html.index('id="transition-extremes"') :]
     table = table[: table.index("</table>")]

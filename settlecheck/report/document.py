@@ -35,6 +35,12 @@ SECTIONS = (
 )
 """(anchor id, title) of the numbered sections, in document order; partial ``partials/<id>.html`` each."""
 
+
+def _section_number(key: str) -> int:
+    """Number of the section ``key`` of :data:`SECTIONS` [-]."""
+    return [k for k, _ in SECTIONS].index(key) + 1
+
+
 EVIDENCE = {
     "V": "V: read in a public source",
     "S": "S: from an open implementation",
@@ -168,9 +174,10 @@ def _excitation_figures(num, exc: dict | None, rp) -> list:
                     "irregularity",
                     f"Vertical profile sample (seed {irr['seed']}) and its Welch PSD against the target spectrum"
                     f"{'' if rp.spectrum is None else ' ' + rp.spectrum.id} over "
-                    f"{p.track.irregularity.band[0]:g}–{p.track.irregularity.band[1]:g} m; sample RMS "
-                    f"{irr['sample_rms_mm']:.3f} mm, target {irr['target_rms_mm']:.3f} mm "
-                    "(cf. Fig. 5 of the basis study).",
+                    f"{p.track.irregularity.band[0]:g}–{p.track.irregularity.band[1]:g} m; RMS of the whole generated "
+                    f"sample {irr['sample_rms_mm']:.3f} mm, target {irr['target_rms_mm']:.3f} mm (the RMS over "
+                    f"each evaluation zone is checked in Section {_section_number('sensitivity')}, 'Irregularity "
+                    "samples'; cf. Fig. 5 of the basis study).",
                     svg,
                     "excitation",
                 )
@@ -285,7 +292,8 @@ def _transition(num, study) -> dict | None:
         "transition_extremes",
         f"Wheel-rail force extremes of the run of {figure['label']} at each track-section boundary: over the "
         f"first car's wheels within ±{TRANSITION_WINDOW_M:g} m of the boundary, and for comparison over "
-        f"{TRANSITION_WINDOW_M:g}–{2 * TRANSITION_WINDOW_M:g} m before it (the plain section the train comes from).",
+        f"{TRANSITION_WINDOW_M:g}–{2 * TRANSITION_WINDOW_M:g} m before it (the plain section the train comes from). "
+        "The run and this table are the report's own (not in results.json).",
         "history",
     )
     return {
