@@ -56,15 +56,24 @@ def case_tag(case: Case) -> str:
     return f"{slug(case.train)}_{to_kmh(case.speed):g}kmh_{to_mm(case.settlement):g}mm_{slug(case.line)}"
 
 
+CARBODY_POINTS = ("centre", "front_bogie", "rear_bogie")
+"""Column-name tags of the car-body acceleration points (third axis of ``carbody_acc``)."""
+
+
+def _carbody_columns(acc: np.ndarray, channel: str) -> tuple[list, list[str]]:
+    """Columns and names of a car-body acceleration channel (n_out, n_cars, 3) [m/s^2]."""
+    cols, names = [], []
+    for c in range(acc.shape[1]):
+        for k, loc in enumerate(CARBODY_POINTS):
+            cols.append(acc[:, c, k])
+            names.append(f"car{c + 1}_{loc}_{channel}_m_s2")
+    return cols, names
+
+
 def time_history_columns(res: SimulationResult) -> tuple[np.ndarray, list[str]]:
     """Columns of the time-history CSV and their names (unit in each name)."""
-    n_cars = res.carbody_acc.shape[1]
-    cols = [res.t, res.x_lead]
-    names = ["t_s", "x_lead_m"]
-    for c in range(n_cars):
-        for k, loc in enumerate(("centre", "front_bogie", "rear_bogie")):
-            cols.append(res.carbody_acc[:, c, k])
-            names.append(f"car{c + 1}_{loc}_acc_m_s2")
+    cols, names = _carbody_columns(res.carbody_acc, "acc")
+    cols, names = [res.t, res.x_lead, *cols], ["t_s", "x_lead_m", *names]
     for w in range(res.wheel_force.shape[1]):
         cols.append(to_kn(res.wheel_force[:, w]))
         names.append(f"wheel{w + 1}_force_kN")
@@ -74,10 +83,9 @@ def time_history_columns(res: SimulationResult) -> tuple[np.ndarray, list[str]]:
     cols.append(to_mm(res.rail_disp))
     names.append("rail_disp_under_wheel1_mm")
     if hasattr(res, "wheel_lateral_force"):  # the spatial model's lateral channels
-        for c in range(n_cars):
-            for k, loc in enumerate(("centre", "front_bogie", "rear_bogie")):
-                cols.append(res.carbody_lat_acc[:, c, k])
-                names.append(f"car{c + 1}_{loc}_lat_acc_m_s2")
+        lat_cols, lat_names = _carbody_columns(res.carbody_lat_acc, "lat_acc")
+        cols += lat_cols
+        names += lat_names
         for w in range(res.wheel_lateral_force.shape[1]):
             cols.append(to_kn(res.wheel_lateral_force[:, w]))
             names.append(f"wheel{w + 1}_lateral_force_kN")
