@@ -17,7 +17,7 @@ from settlecheck.analysis import sweep
 from settlecheck.analysis.admissible import admissible_speed
 from settlecheck.analysis.cache import ResultCache, task_key
 from settlecheck.analysis.cases import Case, evaluation_zone, run_case
-from settlecheck.analysis.context import PROFILE_DX, StudyContext, build_context, spatial_spectra
+from settlecheck.analysis.context import PROFILE_DX, StudyContext, build_context, lateral_spectra_in_use
 from settlecheck.analysis.execution import Task, run_tasks
 from settlecheck.analysis.results import CriticalSettlement, GroupResult, RealizationResult, Verification
 from settlecheck.analysis.simulate import SimulationResult
@@ -339,9 +339,7 @@ def irregularity_checks(rp, ctx: StudyContext) -> list[IrregularityCheck]:
     if rp.spectrum is None:
         return []
     band = tuple(rp.project.track.irregularity.band)
-    spectra = {"vertical": rp.spectrum}
-    if rp.project.analysis.model == "spatial" and rp.project.analysis.lateral_excitation:
-        spectra |= {c: sp for c, sp in spatial_spectra(rp).items() if sp is not None}
+    spectra = {"vertical": rp.spectrum} | lateral_spectra_in_use(rp)
     out = []
     for name, lc in ctx.lines.items():
         zone = evaluation_zone(lc)

@@ -237,6 +237,24 @@ def shift_window(lanes, u, ud, udd, shift_dofs):
 
 
 @jit_noalias
+def _girder_motion(girders, j, q, qd, qdd, lane, n_lanes):
+    """Girder displacement [m], velocity [m/s] and acceleration [m/s^2] under global fastener ``j`` in one lane,
+    sum_m phi_m(x_j) (q_m, qd_m, qdd_m); zero on the ground (girder -1)."""
+    fast_girder, fast_phi = girders[0], girders[1]
+    g = fast_girder[j]
+    z = zd = zdd = 0.0
+    if g >= 0:
+        n_m = fast_phi.shape[1]
+        for m in range(n_m):
+            r = (g * n_m + m) * n_lanes + lane
+            ph = fast_phi[j, m]
+            z += ph * q[r]
+            zd += ph * qd[r]
+            zdd += ph * qdd[r]
+    return z, zd, zdd
+
+
+@jit_noalias
 def enter_on_girders(lanes, girders, front, elems_per_bay, spacing, q, qd, qdd, u, ud, udd):
     """The bay that has just entered the front of the rail window (:func:`shift_window`) rests on the girders:
     its nodes take the girder motion (displacement [m], velocity [m/s], acceleration [m/s^2]) linear between the
@@ -247,27 +265,12 @@ def enter_on_girders(lanes, girders, front, elems_per_bay, spacing, q, qd, qdd, 
     (docs/theory.md, 'Moving window'). On the ground (girder -1) the entering bay is at rest.
     """
     n_lanes = len(lanes)
-    fast_girder, fast_phi = girders[0], girders[1]
-    if front >= fast_girder.shape[0] or front < 1:
+    if front >= girders[0].shape[0] or front < 1:
         return  # the window has left the fastener grid: the driver stops with STATUS_WINDOW
-    n_m = fast_phi.shape[1]
     last = u.shape[0] // n_lanes // 2 - 1  # the front node (on fastener ``front``)
-    g0, g1 = fast_girder[front - 1], fast_girder[front]
     for lane in range(n_lanes):
-        z0 = zd0 = zdd0 = z1 = zd1 = zdd1 = 0.0
-        for m in range(n_m):
-            if g0 >= 0:
-                r = (g0 * n_m + m) * n_lanes + lane
-                ph = fast_phi[front - 1, m]
-                z0 += ph * q[r]
-                zd0 += ph * qd[r]
-                zdd0 += ph * qdd[r]
-            if g1 >= 0:
-                r = (g1 * n_m + m) * n_lanes + lane
-                ph = fast_phi[front, m]
-                z1 += ph * q[r]
-                zd1 += ph * qd[r]
-                zdd1 += ph * qdd[r]
+        z0, zd0, zdd0 = _girder_motion(girders, front - 1, q, qd, qdd, lane, n_lanes)
+        z1, zd1, zdd1 = _girder_motion(girders, front, q, qd, qdd, lane, n_lanes)
         for s in range(1, elems_per_bay + 1):
             f = s / elems_per_bay
             w = 2 * (last - elems_per_bay + s) * n_lanes + lane
@@ -908,18 +911,10 @@ def shift_supports(lanes, girders, front, q, qd, qdd, zs, zsd, zsdd):
         zs[i] = zs[i + ns]
         zsd[i] = zsd[i + ns]
         zsdd[i] = zsdd[i + ns]
-    fast_girder, fast_phi = girders[0], girders[1]
-    g = fast_girder[front] if front < fast_girder.shape[0] else -1
-    n_m = fast_phi.shape[1]
     for lane in range(n_lanes):
         z = zd = zdd = 0.0
-        if g >= 0:
-            for m in range(n_m):
-                r = (g * n_m + m) * n_lanes + lane
-                ph = fast_phi[front, m]
-                z += ph * q[r]
-                zd += ph * qd[r]
-                zdd += ph * qdd[r]
+        if front < girders[0].shape[0]:
+            z, zd, zdd = _girder_motion(girders, front, q, qd, qdd, lane, n_lanes)
         for i in range(n - ns + lane, n, n_lanes):
             zs[i] = z
             zsd[i] = zd

@@ -204,6 +204,14 @@ class LineContext:
         return rails.rail_excitation(v, comp["alignment"], comp["cross_level"], comp["gauge"])
 
 
+def lateral_spectra_in_use(rp: ResolvedProject) -> dict:
+    """The lateral components' spectra a study's random realizations use {component: SpectrumData}: on the
+    spatial model with ``[analysis] lateral_excitation`` on, the components that are not off; else none."""
+    if rp.project.analysis.model != "spatial" or not rp.project.analysis.lateral_excitation:
+        return {}
+    return {c: sp for c, sp in spatial_spectra(rp).items() if sp is not None}
+
+
 def spatial_spectra(rp: ResolvedProject) -> dict:
     """Spectra of the lateral components of the spatial model {component: SpectrumData or None}.
 

@@ -7,7 +7,7 @@ figures (SVG strings), and every value shown comes from ``results.json``.
 from __future__ import annotations
 
 from settlecheck import MODEL_VERSION, __version__
-from settlecheck.analysis.context import spatial_spectra
+from settlecheck.analysis.context import lateral_spectra_in_use
 from settlecheck.analysis.excitation_study import excitation_data
 from settlecheck.config._schema import to_dict
 from settlecheck.config.project import SPATIAL_ONLY_ANALYSIS_KEYS
@@ -54,8 +54,7 @@ def provenance_rows(rp) -> list[dict]:
         data_sets.append(row)
     if rp.spectrum is not None:
         data_sets.append(_provenance("spectrum", rp.spectrum))
-        if p.analysis.model == "spatial" and p.analysis.lateral_excitation:  # the lateral components' spectra
-            data_sets += [_provenance("spectrum", sp) for sp in spatial_spectra(rp).values() if sp is not None]
+        data_sets += [_provenance("spectrum", sp) for sp in lateral_spectra_in_use(rp).values()]
     seen = set()
     for ln in rp.lines:
         for g in ln.girders:
