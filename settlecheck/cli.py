@@ -392,17 +392,18 @@ def rules_show(ctx, name, verification, project):
 
 def _echo_rule(r, ov, rec, show_verification: bool) -> None:
     """Print one rule of ``rules show``: limit in force (``ov`` an override or None), evidence, verification."""
+    from settlecheck.analysis.catalogue import BEAM_END, CATALOGUE, LINE_SURVEY, NO_MODEL
     from settlecheck.results import NOT_ON_A_RECORD, practice_text
-    from settlecheck.rules.registry import LINE_STATIC, NEEDS_SPATIAL, SPATIAL_INDICES, STATIC_ROTATION
 
+    e = CATALOGUE.get(r.index)  # None: a plugin's own index, no flag
     flag = ""
-    if r.index in SPATIAL_INDICES:
+    if e is not None and e.lateral:
         flag = '  [not evaluated: needs the spatial model, [analysis] model = "spatial"]'
-    elif r.index in NEEDS_SPATIAL:  # neither model has girder torsion (track twist)
-        flag = "  [not evaluated: needs girder torsion or a settlement that differs across the track]"
-    elif r.index in STATIC_ROTATION:
+    elif e is not None and e.evaluation == NO_MODEL:  # neither model has girder torsion (track twist)
+        flag = f"  [not evaluated: needs {e.unmodelled}]"
+    elif e is not None and e.evaluation == BEAM_END:
         flag = "  [static check: settlement pattern + ZK live load on the girders' EI]"
-    elif r.index in LINE_STATIC:
+    elif e is not None and e.evaluation == LINE_SURVEY:
         flag = "  [checked by settlecheck monitor on surveyed settlements; not evaluated by a study]"
     click.echo(f"{r.id}: {r.title}{flag}")
     unit = "" if r.unit == "1" else f" {r.unit}"  # a dimensionless limit is printed without "1"

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from settlecheck.analysis.cases import Case
+from settlecheck.analysis.catalogue import CATALOGUE
 from settlecheck.analysis.deck import DECK_POINT_SPACING
 from settlecheck.analysis.provenance import combined_sha256
 from settlecheck.analysis.results import CriticalSettlement, GroupResult, Verification
@@ -18,8 +19,7 @@ from settlecheck.analysis.sweep import SUPERPOSITION_MIN_FORCE_RATIO
 from settlecheck.analysis.threshold import FAILS_WITHOUT, REACHED
 from settlecheck.rules.evaluate import ActiveRule
 from settlecheck.rules.model import UNIT_TO_SI
-from settlecheck.rules.registry import LINE_STATIC, STATIC_ROTATION, STATIC_SETTLEMENT
-from settlecheck.units import from_kmh, kmh_key, to_kmh, to_mm
+from settlecheck.units import from_kmh, kmh_key, to_kmh, to_kn, to_mm
 
 RESULTS_SCHEMA_VERSION = 1
 """Version of the results.json format (docs/results.md)."""
@@ -1088,7 +1088,7 @@ def _rule_json(a: ActiveRule) -> dict:
         "axle_load_limit": None
         if r.limit_constant is None
         else {
-            "constant_kN": r.limit_constant / 1e3,
+            "constant_kN": to_kn(r.limit_constant),
             "axle_load_factor": r.limit_axle_load_factor,
             "form": r.limit_form,
         },
@@ -1113,7 +1113,7 @@ def _rule_json(a: ActiveRule) -> dict:
     }
 
 
-NOT_ON_A_RECORD = STATIC_SETTLEMENT | LINE_STATIC | STATIC_ROTATION | {"track_twist"}
+NOT_ON_A_RECORD = CATALOGUE.keys(lambda e: not e.dynamic)
 """Indices of static checks: no evaluation practice on a time history."""
 
 LOCATION_TEXT = {
@@ -1131,20 +1131,16 @@ not in the vehicle data, so the roll term of a floor point is not included."""
 
 
 def _signal_text(r) -> str:
-    """Where the rule's signal is taken, in words."""
-    if r.index in ("carbody_vertical_acceleration", "sperling_vertical"):
-        return LOCATION_TEXT[r.location]
-    if r.index in ("carbody_lateral_acceleration", "sperling_lateral"):
-        return LATERAL_LOCATION_TEXT[r.location]
-    if r.index == "deck_vertical_acceleration" and r.location == "deck":
+    """Where the rule's signal is taken, in words (from the catalogue entry of its index)."""
+    e = CATALOGUE.get(r.index)
+    at = "" if e is None else e.signal_at
+    if at == "car body":
+        return (LATERAL_LOCATION_TEXT if e.channel == "carbody_lat_acc" else LOCATION_TEXT)[r.location]
+    if at == "girder" and r.location == "deck":
         return f"deck along the track over every girder (points every {DECK_POINT_SPACING:g} m), whole passage"
-    if r.index == "deck_vertical_acceleration":
+    if at == "girder":
         return "girder mid-span, every girder, whole passage"
-    if r.index in ("wheel_unloading_rate", "wheel_rail_force", "derailment_coefficient"):
-        return "every wheel"
-    if r.index.startswith("wheelset_lateral"):
-        return "every wheelset"
-    return ""
+    return {"wheel": "every wheel", "wheelset": "every wheelset"}.get(at, "")
 
 
 def _filter_text(r) -> str:

@@ -17,7 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from settlecheck.analysis import statistics as st
+from settlecheck.analysis.deck import deck_acceleration_along
 from settlecheck.analysis.statistics import PEAK, Practice
+from settlecheck.units import to_kn, to_mm
 
 
 @dataclass(frozen=True)
@@ -347,6 +349,27 @@ def rail_displacement(res) -> float:
     return float(np.max(np.abs(res.rail_disp)))
 
 
+def deck_index(res, zone=None, filt: FilterSpec = FilterSpec(), along=None) -> float:
+    """Deck vertical acceleration [m/s^2]: the peak girder mid-span acceleration filtered by ``filt``
+    (:func:`deck_acceleration`), or with ``along`` = (deck points, highest mode frequency per girder [Hz] or None)
+    the peak along the deck (:func:`settlecheck.analysis.deck.deck_acceleration_along`). ``zone`` is not used: the
+    deck is evaluated over the whole passage."""
+    if along is None:
+        return deck_acceleration(res, filt)
+    return deck_acceleration_along(res, *along)
+
+
+def differential_settlement(settlements) -> float:
+    """Largest settlement difference of adjacent supports max |s_(k+1) - s_k| [m] (``settlements`` [m])."""
+    s = np.asarray(settlements, dtype=float)
+    return float(np.max(np.abs(np.diff(s)))) if len(s) > 1 else 0.0
+
+
+def uniform_settlement(settlements) -> float:
+    """Largest support settlement max |s_k| [m] (``settlements`` [m])."""
+    return float(np.max(np.abs(np.asarray(settlements, dtype=float))))
+
+
 DERAILMENT_MIN_LOAD = 0.1
 """Q/P is evaluated where the wheel carries at least this share of its static load [-]: towards loss of
 contact the ratio is undefined, and the loss of contact is reported on its own (:func:`contact_loss_duration`)."""
@@ -445,17 +468,17 @@ def summary(res, zone) -> dict[str, float]:
     if _is_spatial(res):
         lateral = {
             "derailment_coefficient": derailment_coefficient(res, zone),
-            "wheelset_lateral_force_kN": wheelset_lateral_force(res, zone) / 1e3,
+            "wheelset_lateral_force_kN": to_kn(wheelset_lateral_force(res, zone)),
             "carbody_lat_acc_bogie_m_s2": carbody_lateral_acceleration(res, zone, "bogie"),
         }
     return {
         "carbody_acc_bogie_m_s2": carbody_acceleration(res, zone, "bogie"),
         "carbody_acc_centre_m_s2": carbody_acceleration(res, zone, "centre"),
         "wheel_unloading_rate": wheel_unloading_rate(res, zone),
-        "wheel_force_max_kN": wheel_rail_force(res, zone) / 1e3,
+        "wheel_force_max_kN": to_kn(wheel_rail_force(res, zone)),
         "deck_acc_m_s2": deck_acceleration(res),
-        "girder_disp_mm": girder_displacement(res) * 1e3,
-        "rail_disp_mm": rail_displacement(res) * 1e3,
+        "girder_disp_mm": to_mm(girder_displacement(res)),
+        "rail_disp_mm": to_mm(rail_displacement(res)),
     } | lateral
 
 

@@ -59,7 +59,7 @@ from settlecheck.monitoring.static import DEFAULT_WINDOW_SPANS
 from settlecheck.rules import registry as reg
 from settlecheck.rules.criteria import Criterion, criteria_for_line
 from settlecheck.rules.evaluate import active_rules
-from settlecheck.units import KMH, to_kmh
+from settlecheck.units import KMH, to_kmh, to_mm
 
 TRACK_KEYS_FROM_LINE = ("rail", "fastener", "track_type")
 """[track] keys a line file may not set: they come from its [line] table (the static mapping uses them too)."""
@@ -415,22 +415,13 @@ def load_unit_responses(setup: DynamicSetup, type_name: str, train: str, speed: 
 
 # --- screening by superposition -----------------------------------------------------------------------------------
 
-VECTOR_INDICES = {
-    "carbody_vertical_acceleration": "carbody",
-    "wheel_unloading_rate": "unloading",
-    "wheel_rail_force": "force",
-    "deck_vertical_acceleration": "deck",
-}
-"""Built-in indices screened in vectorised form (max over the zone of an affine function of a linear channel);
-any other index (Sperling, plugins) is evaluated per location on a superposed result (:class:`Superposed`)."""
-
 
 def _entries(c: Criterion, res, zone, base: bool) -> tuple[np.ndarray, str]:
     """The (masked, flattened) samples whose maximum (or maximum magnitude) is the index of ``c``, and the reduction.
 
     ``base``: ``res`` is r0 (the affine constant of the unloading rate is added), else a unit response.
     """
-    kind = VECTOR_INDICES[c.active.rule.index]
+    kind = c.active.index_entry.screening
     filt = reg.rule_filter(c.active.rule, {"girder_frequencies": c.girder_frequencies})
     wheel_mask, car_mask = ix.zone_masks(res, zone)
     if kind == "carbody":
@@ -446,6 +437,15 @@ def _entries(c: Criterion, res, zone, base: bool) -> tuple[np.ndarray, str]:
     p0 = res.static_load[None, :]
     rate = ((p0 - p) / p0) if base else (-p / p0)
     return rate[wheel_mask], "unloading"
+
+
+def _vectorised(c: Criterion) -> bool:
+    """Whether ``c`` is screened in vectorised form: a built-in index with a screening form in its catalogue entry
+    (:attr:`settlecheck.analysis.catalogue.IndexEntry.screening`: max over the zone of an affine function of a
+    linear channel); any other index (Sperling, plugins) is evaluated per location on a superposed result
+    (:class:`Superposed`)."""
+    entry = c.active.index_entry
+    return entry is not None and bool(entry.screening) and c.index_fn == reg.CatalogueIndex(entry)
 
 
 def _reduce(v: np.ndarray, how: str) -> np.ndarray:
@@ -491,7 +491,7 @@ def screen_values(c: Criterion, ur: UnitResponses, zone, settlements: np.ndarray
     """
     S = np.atleast_2d(np.asarray(settlements, dtype=float))
     out = np.empty((len(ur.r0), len(S)))
-    if c.active.rule.index not in VECTOR_INDICES or c.index_fn is not reg.BUILTIN_INDICES[c.active.rule.index]:
+    if not _vectorised(c):
         for i, r0 in enumerate(ur.r0):
             out[i] = [c.value(Superposed(r0, ur.g, s), zone) for s in S]
         return out
@@ -559,7 +559,7 @@ def full_values(rp: ResolvedProject, type_name: str, train: str, speed: float, s
     pos = int(type_name.rsplit("@", 1)[1])
     zone = location_zone(lc, pos)
     reals = [r for r in realizations(rp) if r is not None] or [None]
-    tag = f"{type_name}, train {train}, {to_kmh(speed):.0f} km/h, settlements {np.round(np.asarray(s) * 1e3, 2)} mm"
+    tag = f"{type_name}, train {train}, {to_kmh(speed):.0f} km/h, settlements {np.round(to_mm(np.asarray(s)), 2)} mm"
     runs = run_window(ctx, type_name, train, speed, [window_profile(lc, s, r) for r in reals], [tag] * len(reals))
     values = {c.id: [float(c.value(res, zone)) for res in runs] for c in crit}
     ratio = min(

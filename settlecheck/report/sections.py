@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from settlecheck.analysis.catalogue import CATALOGUE
 from settlecheck.config.library import CarData
 from settlecheck.model.girder import girder_modes
 from settlecheck.model.vehicle import HALF_VEHICLE_SHARE, half_car
@@ -432,13 +433,7 @@ _LOCATION = {0: "car-body centre", 1: "over the front bogie", 2: "over the rear 
 _SHORT = {0: "centre", 1: "front bogie", 2: "rear bogie"}
 
 
-LATERAL_INDICES = (
-    "derailment_coefficient",
-    "wheelset_lateral_force",
-    "wheelset_lateral_force_ratio",
-    "carbody_lateral_acceleration",
-    "sperling_lateral",
-)
+LATERAL_INDICES = CATALOGUE.keys(lambda e: e.lateral)
 """Indices of the lateral rules (spatial model) that get a time-history figure of their own channel."""
 
 
@@ -513,8 +508,9 @@ def governing_channel(study, case, res, rule_id: str | None = None) -> dict | No
         "other_text": "",
         "other_peak": None,
     }
-    index = rule["index"]
-    if index == "wheel_unloading_rate":
+    entry = CATALOGUE.get(rule["index"])
+    figure = "" if entry is None else entry.figure
+    if figure == "wheel_unloading":
         rate = (res.static_load[None, :] - res.wheel_force) / res.static_load[None, :]
         masked = np.where((wheel_x >= zone[0]) & (wheel_x <= zone[1]), rate, -np.inf)
         it, w = np.unravel_index(np.argmax(masked), masked.shape)
@@ -530,13 +526,13 @@ def governing_channel(study, case, res, rule_id: str | None = None) -> dict | No
             peak=float(rate[it, w]),
             peak_x=float(wheel_x[it, w]),
         )
-    elif index in ("derailment_coefficient", "wheelset_lateral_force", "wheelset_lateral_force_ratio"):  # spatial
+    elif figure in ("derailment", "wheelset_force", "wheelset_ratio"):  # spatial
         y, q = res.wheel_lateral_force, res.wheel_force
-        if index == "derailment_coefficient":
+        if figure == "derailment":
             ok = q >= 0.1 * res.static_load[None, :]
             sig, label, ylabel = np.abs(y) / np.where(ok, q, 1.0) * ok, "wheel", "derailment coefficient |Y/Q| [–]"
             xs = wheel_x
-        elif index == "wheelset_lateral_force_ratio":
+        elif figure == "wheelset_ratio":
             axle = rule["axle_load_limit"]
             p0 = res.static_load[0::2] + res.static_load[1::2]
             lim = axle["constant_kN"] * 1e3 + axle["axle_load_factor"] * p0
@@ -565,7 +561,7 @@ def governing_channel(study, case, res, rule_id: str | None = None) -> dict | No
             peak=float(sig[it, w]),
             peak_x=float(xs[it, w]),
         )
-    elif index == "deck_vertical_acceleration":
+    elif figure == "girder":
         acc = res.girder_acc * to_unit
         it, g = np.unravel_index(np.argmax(np.abs(acc)), acc.shape)
         car = 0
@@ -582,9 +578,9 @@ def governing_channel(study, case, res, rule_id: str | None = None) -> dict | No
         )
     else:  # car-body rules: acceleration (largest |a| in the zone) or ride index (worst W)
         loc = rule["location"] if rule["location"] in ("bogie", "centre", "worst") else "bogie"
-        lateral = index in ("carbody_lateral_acceleration", "sperling_lateral")  # spatial model
-        channel = "carbody_lat_acc" if lateral else "carbody_acc"
-        ride = index in ("sperling_vertical", "sperling_lateral")
+        channel = entry.channel if figure == "carbody" else "carbody_acc"
+        lateral = channel == "carbody_lat_acc"  # spatial model
+        ride = figure == "carbody" and entry.segments
         if ride:  # the signal is the acceleration W is computed from [m/s^2], not in the rule's unit
             to_unit = 1.0
             out["unit"] = "m/s²"

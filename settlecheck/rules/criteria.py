@@ -76,14 +76,6 @@ class Criterion:
 MEASURING_POINTS = ("bogie", "centre")
 """Car-body measuring points reported side by side: over the bogie centres and at the car-body centre."""
 
-LOCATION_INDICES = (
-    "carbody_vertical_acceleration",
-    "sperling_vertical",
-    "carbody_lateral_acceleration",
-    "sperling_lateral",
-)
-"""Indices measured on the car-body floor, whose value depends on the measuring point."""
-
 
 def companion_id(rule_id: str, location: str) -> str:
     """Id of the companion of ``rule_id`` at ``location`` (e.g. ``CN.TB10621.CB_AZ@centre``)."""
@@ -91,8 +83,10 @@ def companion_id(rule_id: str, location: str) -> str:
 
 
 def _companions(a: ActiveRule) -> list[ActiveRule]:
-    """The rule at the measuring points it does not use (both for a rule on the worst of them)."""
-    if a.rule.index not in LOCATION_INDICES:
+    """The rule at the measuring points it does not use (both for a rule on the worst of them), for an index whose
+    value depends on the measuring point (:attr:`settlecheck.analysis.catalogue.IndexEntry.location_dependent`)."""
+    entry = a.index_entry
+    if entry is None or not entry.location_dependent:
         return []
     return [
         dataclasses.replace(a, rule=dataclasses.replace(a.rule, id=companion_id(a.id, loc), location=loc))

@@ -13,16 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from settlecheck.analysis.beam_end import JointKinks, Span, joint_kinks
+from settlecheck.analysis.catalogue import BEAM_END, CATALOGUE, LINE_SURVEY, NO_MODEL, SETTLEMENT, IndexEntry
 from settlecheck.config.verification import VerificationRecord
 from settlecheck.rules.model import UNIT_TO_SI, Rule
-from settlecheck.rules.registry import (
-    LINE_STATIC,
-    NEEDS_SPATIAL,
-    SPATIAL_INDICES,
-    STATIC_ROTATION,
-    STATIC_SETTLEMENT,
-    RuleRegistry,
-)
+from settlecheck.rules.registry import RuleRegistry
 from settlecheck.rules.verification import verified_records
 
 STATUS_PASS = "pass"
@@ -54,13 +48,20 @@ class ActiveRule:
     limit_si: float
     override: float | None
     spatial: bool = False
-    """The project runs the spatial model: the rules of :data:`SPATIAL_INDICES` are evaluated."""
+    """The project runs the spatial model: the rules of its lateral indices are evaluated."""
     required: bool = True
     """False for a grade of a classification other than the one the project requires (``[rules] grades``)."""
     required_grade: str = ""
     """For a rule of a classification: the grade the project requires (its own or another)."""
     verification: VerificationRecord | None = None
     """The record that verifies the limit in force (None: not verified)."""
+    entry: IndexEntry | None = None
+    """The catalogue entry of the rule's index (None: the shipped catalogue's, see :attr:`index_entry`)."""
+
+    @property
+    def index_entry(self) -> IndexEntry | None:
+        """The catalogue entry of the rule's index; None for a plugin's own index."""
+        return self.entry if self.entry is not None else CATALOGUE.get(self.rule.index)
 
     @property
     def verified(self) -> bool:
@@ -80,22 +81,28 @@ class ActiveRule:
     @property
     def kind(self) -> str:
         """ "dynamic", "static", "not-evaluated" or "classification" (a grade the project does not require)."""
+        e = self.index_entry
         if not self.required:
             return "classification"
-        if self.rule.index in STATIC_SETTLEMENT or self.rule.index in STATIC_ROTATION:
-            return "static"
-        if self.spatial and self.rule.index in SPATIAL_INDICES:
+        if e is None:  # a plugin's own index: evaluated on the time history
             return "dynamic"
-        if self.rule.index in NEEDS_SPATIAL or self.rule.index in LINE_STATIC:
+        if e.static:
+            return "static"
+        if self.spatial and e.lateral:
+            return "dynamic"
+        if e.needs_spatial or e.evaluation == LINE_SURVEY:
             return "not-evaluated"
         return "dynamic"
 
     @property
     def not_evaluated_reason(self) -> str:
         """Why the rule cannot be evaluated by the vertical model."""
-        if self.rule.index in LINE_STATIC:
+        e = self.index_entry
+        if e is not None and e.evaluation == LINE_SURVEY:
             return "not evaluated by a study - checked by settlecheck monitor on surveyed settlements"
-        if self.spatial or self.rule.index == "track_twist":  # neither model has girder torsion
+        if e is not None and e.evaluation == NO_MODEL:
+            return f"not evaluated - needs {e.unmodelled}"
+        if self.spatial:  # the spatial model evaluates every lateral index: what is left needs girder torsion
             return "not evaluated - needs girder torsion or a settlement that differs across the track"
         return "not evaluated - needs the spatial model"
 
@@ -126,10 +133,6 @@ class Outcome:
         return {STATUS_PASS: True, STATUS_FAIL: False}.get(self.status)
 
 
-WHEEL_FORCE_INDICES = ("wheel_unloading_rate", "wheel_rail_force")
-"""Indices computed from the wheel-rail forces (refused with rigid contact)."""
-
-
 def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
     """All rules of the project's rule sets with overrides applied (unknown override ids are errors)."""
     from settlecheck.errors import InputError
@@ -137,6 +140,7 @@ def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
     out = []
     spec = rp.project.rules
     ver = rp.verification
+    catalogue = registry.catalogue
     for i, name in enumerate(spec.sets):
         rs = registry.load(name, rp.base_dir, rp.file, f"rules.sets[{i}]")
         rs_file = str(registry.path_of(name, rp.base_dir))
@@ -145,9 +149,14 @@ def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
             ov = (spec.overrides or {}).get(r.id)
             lim = r.limit_si if ov is None else ov * UNIT_TO_SI[r.unit]
             spatial = rp.project.analysis.model == "spatial"
-            out.append(ActiveRule(r, rs.ruleset.id, lim, ov, spatial, verification=records.get(r.id)))
+            out.append(
+                ActiveRule(
+                    r, rs.ruleset.id, lim, ov, spatial, verification=records.get(r.id), entry=catalogue.get(r.index)
+                )
+            )
     if rp.project.analysis.contact == "rigid":
-        bad = [a for a in out if a.rule.index in WHEEL_FORCE_INDICES]
+        wheel_force_indices = [e.key for e in catalogue if e.wheel_forces]
+        bad = [a for a in out if a.rule.index in wheel_force_indices]
         if bad:
             raise InputError(
                 rp.file,
@@ -155,7 +164,7 @@ def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
                 f"value 'rigid' with wheel-force rules ({', '.join(a.id for a in bad)}): rigid contact gives the "
                 "car-body and girder response, but its wheel forces carry spurious oscillations at the rail-element "
                 "passing frequency (docs/theory.md, 'Wheel–rail contact'); allowed: 'hertz', or rule sets without "
-                f"the indices {', '.join(WHEEL_FORCE_INDICES)}",
+                f"the indices {', '.join(wheel_force_indices)}",
             )
     out = _resolve_grades(out, spec.grades or {}, rp.file)
     ids = {a.id for a in out}
@@ -169,18 +178,17 @@ def active_rules(registry: RuleRegistry, rp) -> list[ActiveRule]:
     return out
 
 
-SEGMENT_INDICES = ("sperling_vertical", "sperling_lateral")
-"""Indices evaluated on segments of ``segment_s`` seconds: a record holds at least one whole segment."""
-
-
-def record_need(rule: Rule) -> tuple[float, float]:
+def record_need(rule: Rule, entry: IndexEntry | None = None) -> tuple[float, float]:
     """Minimum record of a rule: (duration [s], length [m]) of track a car must run over in the evaluated record.
 
     A Sperling rule needs at least one whole segment (``segment_s``); a rule that declares ``min_record_s`` or
-    ``min_record_m`` needs that; others (peaks over the evaluation zone) need nothing beyond the zone.
+    ``min_record_m`` needs that; others (peaks over the evaluation zone) need nothing beyond the zone. ``entry``: the
+    catalogue entry of the rule's index (default the shipped catalogue's).
     """
     seconds, metres = rule.min_record_s, rule.min_record_m
-    if rule.index in SEGMENT_INDICES:
+    if entry is None:
+        entry = CATALOGUE.get(rule.index)
+    if entry is not None and entry.segments:
         seconds = max(seconds, rule.segment_s)
     return seconds, metres
 
@@ -190,7 +198,7 @@ def with_record_need(rp, active: list[ActiveRule]):
     record of its dynamic rules (:func:`record_need`), so that every run carries it."""
     import dataclasses
 
-    needs = [record_need(a.rule) for a in active if a.kind == "dynamic"]
+    needs = [record_need(a.rule, a.index_entry) for a in active if a.kind == "dynamic"]
     need = (max((n[0] for n in needs), default=0.0), max((n[1] for n in needs), default=0.0))
     return rp if need == rp.record_need else dataclasses.replace(rp, record_need=need)
 
@@ -231,15 +239,14 @@ def outcome(
 
 
 def static_settlement_value(ar: ActiveRule, settlements: np.ndarray) -> float:
-    """Static settlement index of a support settlement vector [m].
-
+    """Static settlement index of a support settlement vector [m]: the function of the rule's catalogue entry, e.g.
     ``pier_differential_settlement``: max |s_(k+1) - s_k| over adjacent supports; ``pier_uniform_settlement``:
     max |s_k| (TB 10621-2014 post-construction limits; docs/theory.md, "Indices").
     """
-    s = np.asarray(settlements, dtype=float)
-    if ar.rule.index == "pier_differential_settlement":
-        return float(np.max(np.abs(np.diff(s)))) if len(s) > 1 else 0.0
-    return float(np.max(np.abs(s)))
+    entry = ar.index_entry
+    if entry is None or entry.evaluation != SETTLEMENT:
+        raise ValueError(f"{ar.id}: index {ar.rule.index!r} is not a static settlement check")
+    return entry.function(settlements)
 
 
 def _resolve_grades(active: list[ActiveRule], grades: dict[str, str], file: str) -> list[ActiveRule]:
@@ -303,13 +310,13 @@ def beam_end_kinks(girders, gap: float, settlement_shape: np.ndarray, tracks: in
 
 
 def _rotation_kind(ar: ActiveRule) -> str:
-    return "joint" if ar.rule.index == "beam_end_rotation_sum" else "abutment"
+    return ar.index_entry.beam_end
 
 
 def static_rule_value(ar: ActiveRule, girders, gap: float, shape: np.ndarray, settlement: float) -> float:
     """Index of a static rule at ``settlement`` [m] of the line's settlement pattern ``shape`` [SI]: the settlement
     index (:func:`static_settlement_value`) or the largest beam-end kink of the rule's kind [rad]."""
-    if ar.rule.index in STATIC_ROTATION:
+    if ar.index_entry.evaluation == BEAM_END:
         kinks = beam_end_kinks(girders, gap, shape, ar.rule.live_load_tracks)
         return float(np.max(kinks.values(settlement, _rotation_kind(ar)), initial=0.0))
     return static_settlement_value(ar, settlement * np.asarray(shape, dtype=float))
@@ -318,7 +325,7 @@ def static_rule_value(ar: ActiveRule, girders, gap: float, shape: np.ndarray, se
 def static_rule_critical(ar: ActiveRule, girders, gap: float, shape: np.ndarray) -> float | None:
     """Settlement of the line's pattern at which a static rule reaches its limit [m] (0: the live load alone does;
     None: the settlement does not move the index)."""
-    if ar.rule.index in STATIC_ROTATION:
+    if ar.index_entry.evaluation == BEAM_END:
         kinks = beam_end_kinks(girders, gap, shape, ar.rule.live_load_tracks)
         return kinks.critical_settlement(ar.limit_si, _rotation_kind(ar))
     unit_val = static_settlement_value(ar, shape)

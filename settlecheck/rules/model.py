@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from settlecheck._resources import data_dir
+from settlecheck.analysis.catalogue import CATALOGUE
 from settlecheck.config._schema import from_dict, spec
 from settlecheck.config.textfile import read_user_toml
 from settlecheck.errors import InputError
@@ -21,7 +22,7 @@ UNIT_TO_SI = {"g": G_ACCEL, "m/s2": 1.0, "1": 1.0, "kN": KN, "mm": MM, "permille
 assumes)."""
 
 
-AXLE_LOAD_INDICES = ("wheelset_lateral_force_ratio",)
+AXLE_LOAD_INDICES = tuple(e.key for e in CATALOGUE if "axle_load_limit" in e.arguments)
 """Indices that are a force over a limit constant + factor x P0 of each wheelset (the rule's limit is the ratio)."""
 
 
@@ -46,7 +47,7 @@ class RuleFilter:
     )
 
 
-SPERLING_INDICES = ("sperling_vertical", "sperling_lateral")
+SPERLING_INDICES = tuple(e.key for e in CATALOGUE if e.segments)
 """Indices evaluated on time segments (statistic ``sperling``)."""
 
 STATISTICS = ("peak", "percentile", "mean-k-sigma", "rms", "sperling")
@@ -184,7 +185,8 @@ class Rule:
             )
         if self.acceptance_grade and not self.grade:
             raise InputError(file, f"{path}.acceptance_grade", "value true needs 'classification' and 'grade'")
-        deck = self.index == "deck_vertical_acceleration"
+        entry = CATALOGUE.get(self.index)
+        deck = entry is not None and entry.signal_at == "girder"
         if deck and self.location in ("bogie", "centre", "worst"):
             # the car-body default means nothing for the deck: its default is the mid-span
             object.__setattr__(self, "location", "midspan")

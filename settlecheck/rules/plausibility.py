@@ -12,6 +12,7 @@ them on stderr before the first simulation. Two kinds:
 from __future__ import annotations
 
 from settlecheck.rules.evaluate import ActiveRule
+from settlecheck.units import from_mm, to_mm
 
 SMALL_SETTLEMENT_MM = 0.1
 """Settlements below this [mm] are noted as possibly given in metres (pier settlement limits of the codes are
@@ -30,12 +31,12 @@ def settlement_notes(rp) -> list[str]:
         The loaded project (settlements in SI: metres).
     """
     out = []
-    small = SMALL_SETTLEMENT_MM * 1e-3
+    small = from_mm(SMALL_SETTLEMENT_MM)
 
     def note(key: str, value_m: float) -> None:
         out.append(
-            f"{rp.file}: {key}: value {value_m * 1e3:g} mm is below {SMALL_SETTLEMENT_MM:g} mm; the key is in "
-            f"millimetres (was {value_m * 1e3:g} m meant, i.e. {value_m * 1e6:g} mm?)"
+            f"{rp.file}: {key}: value {to_mm(value_m):g} mm is below {SMALL_SETTLEMENT_MM:g} mm; the key is in "
+            f"millimetres (was {to_mm(value_m):g} m meant, i.e. {to_mm(to_mm(value_m)):g} mm?)"
         )
 
     d = rp.project.project.design_settlement

@@ -16,31 +16,32 @@ from pathlib import Path
 import numpy as np
 
 from settlecheck.analysis import indices as ix
-from settlecheck.analysis.deck import deck_acceleration_along, en1990_max_frequency
+from settlecheck.analysis.catalogue import (
+    BEAM_END,
+    CATALOGUE,
+    LINE_SURVEY,
+    SETTLEMENT,
+    Catalogue,
+    IndexEntry,
+)
+from settlecheck.analysis.deck import en1990_max_frequency
 from settlecheck.analysis.statistics import Practice
 from settlecheck.errors import InputError
 from settlecheck.rules.model import Rule, RuleSet, load_ruleset_file, shipped_ruleset_paths
 
 ENTRY_POINT_GROUP = "settlecheck.rules"
 
-NEEDS_SPATIAL = {
-    "carbody_lateral_acceleration",
-    "derailment_coefficient",
-    "wheelset_lateral_force",
-    "wheelset_lateral_force_ratio",
-    "sperling_lateral",
-    "track_twist",
-}
-"""Indices that need the spatial (lateral) model or both rails: reported as not evaluated."""
-STATIC_SETTLEMENT = {"pier_differential_settlement", "pier_uniform_settlement"}
-"""Static settlement checks, evaluated on the settlement vector, never on a time history."""
-LINE_STATIC = {"joint_angular_change"}
+NEEDS_SPATIAL = CATALOGUE.keys(lambda e: e.needs_spatial)
+"""Indices of the shipped catalogue that need the spatial (lateral) model or both rails."""
+STATIC_SETTLEMENT = CATALOGUE.keys(lambda e: e.evaluation == SETTLEMENT)
+"""Static settlement checks of the shipped catalogue, evaluated on the settlement vector."""
+LINE_STATIC = CATALOGUE.keys(lambda e: e.evaluation == LINE_SURVEY)
 """Static checks on the surveyed settlements of a line (``settlecheck monitor``); a study reports them as not
 evaluated."""
-STATIC_ROTATION = {"beam_end_rotation", "beam_end_rotation_sum"}
-"""Static beam-end rotation checks: the kink of the deck at an abutment (``beam_end_rotation``) or the sum of the two
-girder ends at a joint (``beam_end_rotation_sum``) under the settlement and the code's live load
-(:mod:`settlecheck.analysis.beam_end`)."""
+STATIC_ROTATION = CATALOGUE.keys(lambda e: e.evaluation == BEAM_END)
+"""Static beam-end rotation checks of the shipped catalogue (:mod:`settlecheck.analysis.beam_end`)."""
+SPATIAL_INDICES = CATALOGUE.keys(lambda e: e.lateral)
+"""Indices of :data:`NEEDS_SPATIAL` that the spatial model (``[analysis] model = "spatial"``) evaluates."""
 
 
 def rule_filter(rule: Rule, ctx) -> ix.FilterSpec:
@@ -63,25 +64,11 @@ def practice(rule: Rule) -> Practice:
     return Practice(e.statistic, e.sampling, e.spacing_m, e.window_m, e.step_m, e.percentile, e.k_sigma)
 
 
-def _carbody(res, zone, rule, ctx):
-    return ix.carbody_acceleration(res, zone, rule.location, rule_filter(rule, ctx), practice(rule))
-
-
-def _unloading(res, zone, rule, ctx):
-    return ix.wheel_unloading_rate(res, zone, rule_filter(rule, ctx), practice(rule))
-
-
-def _force(res, zone, rule, ctx):
-    return ix.wheel_rail_force(res, zone, rule_filter(rule, ctx), practice(rule))
-
-
-def _sperling(res, zone, rule, ctx):
-    return ix.sperling_index(res, zone, rule.location, rule.segment_s, rule.overlap, rule.window)
-
-
-def _deck(res, zone, rule, ctx):
+def _deck_arguments(rule: Rule, ctx) -> dict:
+    """The deck acceleration's arguments: the filter at mid-span, or along the deck its points and the highest mode
+    frequency per girder [Hz] (``filter.kind = "modal"``; None: every modelled mode)."""
     if rule.location != "deck":
-        return ix.deck_acceleration(res, rule_filter(rule, ctx))
+        return {"filt": rule_filter(rule, ctx)}
     points = ctx.get("deck_points")
     if points is None:
         raise ValueError(f"{rule.id}: the deck acceleration along the deck needs the deck points of the line")
@@ -93,62 +80,47 @@ def _deck(res, zone, rule, ctx):
             if f.corner_rule == "en1990"
             else np.full(len(points.shapes), f.high_hz)
         )
-    return deck_acceleration_along(res, points, fmax)
+    return {"along": (points, fmax)}
 
 
-def _carbody_lateral(res, zone, rule, ctx):
-    return ix.carbody_lateral_acceleration(res, zone, rule.location, rule_filter(rule, ctx), practice(rule))
-
-
-def _derailment(res, zone, rule, ctx):
-    return ix.derailment_coefficient(res, zone, rule_filter(rule, ctx), practice(rule))
-
-
-def _wheelset_lateral(res, zone, rule, ctx):
-    return ix.wheelset_lateral_force(res, zone, rule_filter(rule, ctx))
-
-
-def _wheelset_lateral_ratio(res, zone, rule, ctx):
-    return ix.wheelset_lateral_force_ratio(
-        res, zone, rule_filter(rule, ctx), practice(rule), rule.limit_constant, rule.limit_axle_load_factor
-    )
-
-
-def _sperling_lateral(res, zone, rule, ctx):
-    return ix.sperling_index(res, zone, rule.location, rule.segment_s, rule.overlap, rule.window, "lateral")
-
-
-SPATIAL_INDICES = {
-    "carbody_lateral_acceleration": _carbody_lateral,
-    "derailment_coefficient": _derailment,
-    "wheelset_lateral_force": _wheelset_lateral,
-    "wheelset_lateral_force_ratio": _wheelset_lateral_ratio,
-    "sperling_lateral": _sperling_lateral,
+RULE_ARGUMENT_VALUES = {
+    "location": lambda rule, ctx: {"location": rule.location},
+    "filter": lambda rule, ctx: {"filt": rule_filter(rule, ctx)},
+    "practice": lambda rule, ctx: {"practice": practice(rule)},
+    "segments": lambda rule, ctx: {"segment_s": rule.segment_s, "overlap": rule.overlap, "window": rule.window},
+    "axle_load_limit": lambda rule, ctx: {"constant": rule.limit_constant, "factor": rule.limit_axle_load_factor},
+    "deck": _deck_arguments,
 }
-"""Indices of :data:`NEEDS_SPATIAL` that the spatial model (``[analysis] model = "spatial"``) evaluates;
-``track_twist`` stays not evaluated (the settlement is equal on both rails and the girders have no torsion)."""
+"""How each rule argument of the catalogue (:data:`settlecheck.analysis.catalogue.RULE_ARGUMENTS`) is read from a
+rule and the line context: (rule, ctx) -> keyword arguments of the index function."""
 
-ANY_PRACTICE = ("time", "distance", "sliding-mean", "window-peaks")
-PRACTICES = {
-    "carbody_vertical_acceleration": ANY_PRACTICE,
-    "carbody_lateral_acceleration": ANY_PRACTICE,
-    "wheel_unloading_rate": ANY_PRACTICE,
-    "wheel_rail_force": ANY_PRACTICE,
-    "derailment_coefficient": ANY_PRACTICE,
-    "wheelset_lateral_force_ratio": ANY_PRACTICE,
-    "sperling_vertical": ("segments",),
-    "sperling_lateral": ("segments",),
-}
-"""Samplings (``evaluation.sampling``) each built-in index implements; an index not listed takes the peak of every
-output sample only. A rule file asking for another practice is refused rather than evaluated otherwise."""
 
-BUILTIN_INDICES = {
-    "carbody_vertical_acceleration": _carbody,
-    "wheel_unloading_rate": _unloading,
-    "wheel_rail_force": _force,
-    "sperling_vertical": _sperling,
-    "deck_vertical_acceleration": _deck,
-} | SPATIAL_INDICES
+@dataclass(frozen=True)
+class CatalogueIndex:
+    """A catalogue index as a rule evaluates it: ``(result, zone, rule, ctx)`` -> value [SI] (picklable: the
+    entry holds module-level functions).
+
+    Attributes
+    ----------
+    entry : IndexEntry
+    """
+
+    entry: IndexEntry
+
+    def __call__(self, res, zone, rule: Rule, ctx) -> float:
+        kwargs = dict(self.entry.fixed)
+        for name in self.entry.arguments:
+            kwargs.update(RULE_ARGUMENT_VALUES[name](rule, ctx))
+        return self.entry.function(res, zone, **kwargs)
+
+
+def builtin_indices(catalogue: Catalogue = CATALOGUE) -> dict[str, CatalogueIndex]:
+    """The index implementations of every dynamic index of ``catalogue``, by key."""
+    return {e.key: CatalogueIndex(e) for e in catalogue if e.dynamic}
+
+
+BUILTIN_INDICES = builtin_indices()
+"""The implementations of the shipped catalogue's dynamic indices."""
 
 
 @dataclass
@@ -158,11 +130,14 @@ class RuleRegistry:
     rulesets: dict[str, Path] = field(default_factory=dict)
     indices: dict[str, object] = field(default_factory=dict)
     plugins: list[str] = field(default_factory=list)
+    catalogue: Catalogue = CATALOGUE
+    """The index catalogue the built-in indices and the kinds of the rules come from."""
 
     @classmethod
-    def discover(cls) -> RuleRegistry:
-        """Shipped rule sets and built-in indices, plus every installed ``settlecheck.rules`` plugin."""
-        reg = cls(dict(shipped_ruleset_paths()), dict(BUILTIN_INDICES))
+    def discover(cls, catalogue: Catalogue = CATALOGUE) -> RuleRegistry:
+        """Shipped rule sets and the built-in indices of ``catalogue``, plus every installed ``settlecheck.rules``
+        plugin (a plugin's ``INDICES`` replace a built-in index of the same name)."""
+        reg = cls(dict(shipped_ruleset_paths()), builtin_indices(catalogue), catalogue=catalogue)
         for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
             obj = ep.load()
             reg.indices.update(getattr(obj, "INDICES", {}))
@@ -191,26 +166,31 @@ class RuleRegistry:
         """Load a rule set by id or path (a name ending in ``.toml``), and check its indices are known."""
         p = self.path_of(name, base_dir, file, key)
         rs = load_ruleset_file(p)
-        known = set(self.indices) | NEEDS_SPATIAL | STATIC_SETTLEMENT | STATIC_ROTATION | LINE_STATIC
+        known = set(self.indices) | self.catalogue.keys()
         for i, r in enumerate(rs.rule):
             if r.index not in known:
                 raise InputError(
                     str(p), f"rule[{i}].index", f"unknown index {r.index!r}; known: {', '.join(sorted(known))}"
                 )
-            _check_practice(
-                r, str(p), f"rule[{i}].evaluation", self.indices.get(r.index) is BUILTIN_INDICES.get(r.index)
-            )
+            _check_practice(r, self.catalogue.get(r.index), str(p), f"rule[{i}].evaluation", self.is_builtin(r.index))
         return rs
 
+    def is_builtin(self, index: str) -> bool:
+        """Whether ``index`` is evaluated by the catalogue's own implementation (not replaced by a plugin's)."""
+        entry = self.catalogue.get(index)
+        own = CatalogueIndex(entry) if entry is not None and entry.dynamic else None
+        return self.indices.get(index) == own
 
-def _check_practice(rule: Rule, file: str, key: str, builtin: bool) -> None:
+
+def _check_practice(rule: Rule, entry: IndexEntry | None, file: str, key: str, builtin: bool) -> None:
     """Refuse a practice the built-in index does not implement (a plugin's own index receives the rule)."""
-    if not builtin or rule.index in STATIC_SETTLEMENT:
+    if not builtin or (entry is not None and entry.evaluation == SETTLEMENT):
         return
     e = rule.evaluation
-    allowed = PRACTICES.get(rule.index, ("time",))
-    if e.sampling not in allowed or (rule.index not in PRACTICES and e.statistic != "peak"):
-        what = ", ".join(allowed) if rule.index in PRACTICES else "the peak of every output sample (sampling 'time')"
+    samplings = entry.samplings if entry is not None else ()
+    allowed = samplings or ("time",)
+    if e.sampling not in allowed or (not samplings and e.statistic != "peak"):
+        what = ", ".join(allowed) if samplings else "the peak of every output sample (sampling 'time')"
         raise InputError(
             file,
             key,
