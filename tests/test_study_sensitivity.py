@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from settlecheck.analysis.admissible import ALL_PASS, LIMITED
+from settlecheck.analysis.admissible import LIMITED
 from settlecheck.config.project import load_project
 from settlecheck.excitation.irregularity import rms_tolerance
 from settlecheck.study import run_study
+from settlecheck.units import kmh_key
 from tests.conftest import one_car_project
 
 UNIT = """
@@ -93,10 +94,9 @@ def test_admissible_speed_bisects_between_grid_speeds(tmp_path):
     rules = '[rules]\nsets = ["tb10621-2014"]\noverrides = { "CN.TB10621.CB_AZ" = 0.03 }\n'
     s = _study(tmp_path, speeds="200, 350", rules=rules)
     a = s.admissible_speeds[0]
-    design_fail = {o.speed for o in s.design_check.outcomes if o.status == "fail"}
-    if not design_fail:
-        assert a.status == ALL_PASS
-        pytest.skip("the lowered limit does not fail at 5 mm; nothing to bisect")
+    design_fail = {kmh_key(o.speed) for o in s.design_check.outcomes if o.status == "fail"}
+    # the precondition of the bisection: the lowered limit fails at the design settlement at 350 km/h, not at 200
+    assert design_fail == {350.0}, f"precondition: 0.03 m/s^2 fails at 5 mm at 350 km/h only, got {design_fail} km/h"
     assert a.status == LIMITED and a.governing_rule == "CN.TB10621.CB_AZ"
     assert 200 / 3.6 <= a.speed < a.first_failing <= 350 / 3.6
     assert (a.first_failing - a.speed) * 3.6 <= 5.0 + 1e-9 and a.evaluations >= 4

@@ -1,5 +1,7 @@
-"""Compiled kernels (private). One JIT policy for all: :data:`JIT_OPTIONS`; every kernel stage is compiled with
-:func:`jit_noalias` (the policy plus the no-alias promise), :data:`jit` is the policy without it.
+"""Compiled kernels (private). One JIT policy for all: :data:`JIT_OPTIONS`; every kernel function (stages and
+drivers) is compiled with :func:`jit_noalias`: the policy plus the no-alias promise, cached to disk with
+:data:`SOURCES_STAMP`. :data:`jit` is the policy alone, with numba's own per-file cache stamp; no kernel of the
+package uses it.
 
 Modules by concept: :mod:`~settlecheck._kernels.rail`, :mod:`~settlecheck._kernels.contact`,
 :mod:`~settlecheck._kernels.contact_spatial`, :mod:`~settlecheck._kernels.girder`,
@@ -21,7 +23,7 @@ import numba.core.config
 
 JIT_OPTIONS = dict(nogil=True, error_model="numpy", boundscheck=False, fastmath={"contract"})
 """The JIT policy: no GIL, numpy error model, bounds checks off, and only the ``contract`` fast-math flag (fused
-multiply-add; no reassociation, so results stay deterministic); always cached to disk."""
+multiply-add; no reassociation, so results stay deterministic)."""
 
 jit = numba.njit(cache=True, **JIT_OPTIONS)
 """Compile a kernel with :data:`JIT_OPTIONS`."""

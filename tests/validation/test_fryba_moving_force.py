@@ -25,7 +25,7 @@ from settlecheck.model.girder import PER_RAIL_SHARE
 from settlecheck.model.vehicle import sprung_mass_model
 from tests.conftest import chn60_track, girder, structure
 
-B1_DAMPED_2 = [(0.1, 1.068), (0.3, 1.381), (0.5, 1.659), (0.615, 1.682), (1.0, 1.501)]
+FRYBA_DAF_DAMPED_2PCT = [(0.1, 1.068), (0.3, 1.381), (0.5, 1.659), (0.615, 1.682), (1.0, 1.501)]
 
 
 def _moving_force_daf(alpha, zeta=0.02):
@@ -47,15 +47,15 @@ def _moving_force_daf(alpha, zeta=0.02):
         g.bearing_offset,
         g.span / v + 3 / f1,
         Numerics(dt=5e-5, window_margin=20, output_rate=2e4),
-        "B1",
+        "fryba moving force",
     )
     p = veh.static_load[0]
     static = p * g.span**3 / (48 * PER_RAIL_SHARE * g.bending_stiffness)
     return res.girder_disp[:, 0].max() / static, res
 
 
-@pytest.mark.parametrize("alpha,ref", B1_DAMPED_2)
-def test_b1_moving_force_daf(alpha, ref):
+@pytest.mark.parametrize("alpha,ref", FRYBA_DAF_DAMPED_2PCT)
+def test_fryba_moving_force_daf_table_at_2pct_damping(alpha, ref):
     daf, res = _moving_force_daf(alpha)
     assert daf == pytest.approx(ref, rel=0.005)
     g = girder()

@@ -137,10 +137,3 @@ def test_pinned_pinned_resonance_at_midspan():
     # the continuous model knows no pinned-pinned mode: no peak in the band
     ac = np.abs(R.continuous_receptance(EI, MU, EMB, LF, w, rail_loss_factor=0.01))
     assert len(find_peaks(ac)[0]) == 0
-
-
-def test_bad_arguments():
-    with pytest.raises(ValueError):
-        R.discrete_receptance(EI, MU, EMB, LF, 1.0, position="sleeper")
-    with pytest.raises(ValueError):
-        R.discrete_receptance(EI, MU, EMB, LF, 1.0, n_bays=7)

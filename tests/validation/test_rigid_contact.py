@@ -5,9 +5,9 @@ Problem: one CRH380A car at 300 km/h over two 32 m girders on the default track,
 
 Asserted: crawling, the rigid contact force equals the Hertz force and P0 (static: equal); at speed the car-body
 acceleration, girder mid-span displacement and rail displacement of the two contacts agree within 0.5 % (the Hertz
-compression, G P^(2/3) ~ 0.1 mm, hardly changes the response at these frequencies); rigid contact is refused with
-wheel-force rules (its wheel forces oscillate at the element-passing frequency, the moving-mass problem on
-Hermite elements).
+compression, G P^(2/3) ~ 0.1 mm, hardly changes the response at these frequencies). Its wheel forces oscillate at
+the element-passing frequency (the moving-mass problem on Hermite elements), so rigid contact is refused with
+wheel-force rules (tests/test_model_checks.py).
 """
 
 from __future__ import annotations
@@ -16,12 +16,9 @@ import numpy as np
 import pytest
 
 from settlecheck.analysis.simulate import Numerics, run_lanes
-from settlecheck.config import library, project
-from settlecheck.errors import InputError
+from settlecheck.config import library
 from settlecheck.model.vehicle import train_model
-from settlecheck.rules.evaluate import active_rules
-from settlecheck.rules.registry import RuleRegistry
-from tests.conftest import SAMPLES, chn60_track, girder, structure
+from tests.conftest import chn60_track, girder, structure
 
 
 @pytest.fixture(scope="module")
@@ -55,11 +52,3 @@ def test_rigid_and_hertz_contact_give_the_same_car_body_and_girder_response(case
     for ch in ("carbody_acc", "girder_disp", "rail_disp"):
         a, b = getattr(rigid, ch), getattr(hertz, ch)
         assert np.max(np.abs(a)) == pytest.approx(np.max(np.abs(b)), rel=5e-3), ch
-
-
-def test_rigid_contact_is_refused_with_wheel_force_rules():
-    text = (SAMPLES / "transition.toml").read_text().replace("[analysis]", '[analysis]\ncontact = "rigid"')
-    rp = project.resolve(project.parse_project(text, "t.toml"), "t.toml", SAMPLES, "0")
-    with pytest.raises(InputError, match="wheel-force rules") as e:
-        active_rules(RuleRegistry.discover(), rp)
-    assert e.value.key == "analysis.contact" and e.value.exit_code == 2

@@ -16,7 +16,8 @@ Asserted:
   stages (support step, rail step, update) at dt = 1e-4 s to steady state, gives the complex receptance of the
   frequency-domain FE solution of the same stacks (settlecheck.model.receptance.discrete_receptance) within 1 %
   from 10 to 150 Hz, with the rail-sleeper-on-ballast resonance (52 Hz for the embankment) in the same place;
-* the pad must be the same in every stack, and the explicit-coupling limit of the support masses is checked.
+The refusals (pads that differ, support masses beyond the explicit-coupling limit), the lanes and the cache key are
+in tests/test_model_checks.py.
 """
 
 from __future__ import annotations
@@ -32,7 +33,6 @@ from settlecheck._kernels.rail import newmark_coefficients, rail_free_step, rail
 from settlecheck.analysis.simulate import Numerics, rail_factor, run_lanes
 from settlecheck.config import library
 from settlecheck.config.library import G_ACCEL
-from settlecheck.errors import NumericalError
 from settlecheck.excitation import geometry as G
 from settlecheck.excitation import mapping as M
 from settlecheck.model import coupled as C
@@ -131,21 +131,6 @@ def test_crawling_car_deflects_the_rail_as_springs_in_series():
     assert np.max(np.abs(res.wheel_force - veh.static_load)) < 1e-3 * veh.static_load[0]
 
 
-def test_pad_must_be_uniform_and_support_masses_within_the_coupling_limit():
-    veh, st, _, x, prof = _case()
-    soft_pad = dataclasses.replace(
-        DECK, layers=(dataclasses.replace(DECK.layers[0], stiffness=40e6),) + DECK.layers[1:]
-    )
-    sup = C.support_stacks((EMB, soft_pad), np.where(st.fast_x > 0, 1, 0))
-    with pytest.raises(NumericalError, match="same pad"):
-        _run(veh, st, x, prof, sup)
-    light = dataclasses.replace(EMB, layers=(dataclasses.replace(EMB.layers[0], mass_below=1.0),) + EMB.layers[1:])
-    sup = C.support_stacks((light,), np.zeros(len(st.fast_x), dtype=np.int64))
-    ratio = Numerics().dt * math.sqrt(EMB.layers[0].stiffness / 1.0)  # 2.02 at the default step
-    with pytest.raises(NumericalError, match=rf"dt\*sqrt\(k/m\) = {ratio:.2f} > 1"):
-        _run(veh, st, x, prof, sup)
-
-
 def _time_domain_receptance(stack, f_hz, dt=1e-4, epb=2, n_bays=200, gamma=0.505, periods=60):
     """Receptance [m/N] over the middle support from the kernel stages: unit load sin(2 pi f t), steady state
     fitted over the last 20 periods (u = Im(alpha e^{i w t}))."""
@@ -201,26 +186,3 @@ def test_time_domain_receptance_equals_the_frequency_domain_solution(stack, freq
     assert np.max(np.abs(td - fd) / np.abs(fd)) < 1e-2
     if stack is EMB:  # the rail-sleeper-on-ballast resonance
         assert abs(td[2]) > 2 * max(abs(td[1]), abs(td[3]))
-
-
-def test_lanes_with_stacks_equal_single_runs():
-    veh, st, geom, x, prof = _case()
-    sup = C.support_stacks((EMB, DECK), np.where((st.fast_x >= 0) & (st.fast_x < geom.end), 1, 0))
-    trk = chn60_track(k_p=PAD_K, c_p=PAD_C)
-    profiles = [prof, 0.5 * prof, -prof]
-    lanes = run_lanes(veh, trk, st, x[0], 0.025, profiles, 300 / 3.6, -60.0, 1.2, Numerics(), None, sup)
-    for k in (0, 2):
-        _close(lanes[k], _run(veh, st, x, profiles[k], sup), 1e-12)
-    assert np.max(np.abs(lanes[0].wheel_force - lanes[2].wheel_force)) > 1e3
-
-
-def test_sweep_cache_key_holds_the_stack_data():
-    from settlecheck.analysis import sweep
-    from settlecheck.config import project
-    from tests.conftest import SAMPLES
-
-    rp = project.load_project(SAMPLES / "transition.toml")
-    g = sweep.plan(rp)[0]
-    key = sweep.group_inputs(rp, g, [], "superposition")
-    soft = dataclasses.replace(rp, stacks=(_with_lower(rp.stacks[0], 50e6), *rp.stacks[1:]))
-    assert sweep.group_inputs(soft, g, [], "superposition") != key

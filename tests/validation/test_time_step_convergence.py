@@ -60,12 +60,3 @@ def test_trapezoidal_steps_that_diverge_are_refused(epb, kmh, dt, monkeypatch):
     monkeypatch.undo()
     sim.check_stability(sim.Numerics(dt=dt, elements_per_bay=epb), track, veh)
     assert _indices(kmh, dt, epb)["wheel_force_max_kN"] < 100.0
-
-
-def test_unstable_newmark_parameters_and_steps_are_refused():
-    veh, track, *_ = case()
-    with pytest.raises(NumericalError, match="not unconditionally stable"):
-        sim.check_stability(sim.Numerics(rail_gamma=0.52, rail_beta=0.25), track, veh)
-    with pytest.raises(NumericalError, match="dt_s <="):
-        sim.check_stability(sim.Numerics(dt=6e-4), track, veh)
-    sim.check_stability(sim.Numerics(dt=sim.TRAPEZOIDAL_DT_LIMIT, rail_gamma=0.5, rail_beta=0.25), track, veh)

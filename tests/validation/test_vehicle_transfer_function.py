@@ -49,7 +49,19 @@ def _time_domain_centre_acc(car, v, lam, amp, duration=12.0):
     x = np.arange(x0 - 60, x0 + v * duration + 60, 0.01)
     profile = amp * np.sin(2 * np.pi * (x - x0) / lam)
     st = structure([girder()], 0.6, x_min=x0 - 80, x_max=x0 + v * duration + 80, ground_only=True)
-    res = run(veh, chn60_track(k_p=6e9), st, x[0], 0.01, profile, v, x0, duration, Numerics(output_rate=1000.0), "B6")
+    res = run(
+        veh,
+        chn60_track(k_p=6e9),
+        st,
+        x[0],
+        0.01,
+        profile,
+        v,
+        x0,
+        duration,
+        Numerics(output_rate=1000.0),
+        "car on rigid track",
+    )
     a = res.carbody_acc[:, 0, 0]
     f = v / lam
     n_per = int(np.floor(f * 4.0))
@@ -61,7 +73,7 @@ def _time_domain_centre_acc(car, v, lam, amp, duration=12.0):
 
 
 @pytest.mark.parametrize("lam", [60.0, 24.0, 12.0])
-def test_b6_vehicle_on_rigid_track_transfer_function(lam):
+def test_car_on_rigid_track_equals_the_frequency_domain_solution(lam):
     car = CRH380A.cars["car"]
     v, amp = 300 / 3.6, 2e-4
     assert _time_domain_centre_acc(car, v, lam, amp) == pytest.approx(
@@ -69,7 +81,7 @@ def test_b6_vehicle_on_rigid_track_transfer_function(lam):
     )
 
 
-def test_b6_geometric_filter_zero_of_car_body_bounce():
+def test_car_body_bounce_vanishes_at_the_geometric_filter_zero():
     car = CRH380A.cars["car"]
     v, amp = 300 / 3.6, 2e-4
     lam0 = 4 * car.half_bogie_spacing  # cos(pi 2 l_c / lambda) = 0: 35 m

@@ -24,8 +24,8 @@ from tests.conftest import chn60_track
 
 
 @pytest.mark.parametrize("over_support,ref", [(True, 0.4855), (False, 0.4920)])
-def test_rail_static_deflection_discrete_and_winkler(over_support, ref):
-    """B5: CHN60 on 60 MN/m fasteners at 0.6 m, P = 70 kN."""
+def test_hetenyi_winkler_and_discrete_support_rail_deflection(over_support, ref):
+    """CHN60 on 60 MN/m fasteners at 0.6 m, P = 70 kN: the discrete-support and Winkler (Hetenyi) deflections."""
     tr = chn60_track()
     win = railmod.rail_window(tr.ei, tr.mass_per_length, tr.k_p, 0.0, tr.spacing, 2, 200)
     node = 2 * 100 + (0 if over_support else 1)

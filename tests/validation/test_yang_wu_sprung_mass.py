@@ -27,7 +27,7 @@ from tests.conftest import structure
 PV = Provenance(source="benchmark", date="", evidence="computed")
 
 
-def test_b3_yang_wu_sprung_mass():
+def test_yang_wu_2001_sprung_mass_deflection_daf_and_acceleration():
     L, ei, m = 25.0, 2.87e9 * 2.90, 2303.0
     rail_mass = 2.0
     # whole 'girder' = twice the benchmark beam, so the per-rail share is the benchmark beam; the rail mass is
@@ -65,7 +65,7 @@ def test_b3_yang_wu_sprung_mass():
         0.0,
         L / v,
         Numerics(dt=5e-6, elements_per_bay=1, window_margin=10, output_rate=2e4),
-        "B3",
+        "yang-wu sprung mass",
     )
     wmax = res.girder_disp[:, 0].max()
     static = veh.static_load[0] * L**3 / (48 * ei)
