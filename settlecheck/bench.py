@@ -22,6 +22,8 @@ import time
 
 import numpy as np
 
+from settlecheck.units import from_kmh, to_ms
+
 
 def _case():
     """The benchmark case: (vehicle, track, structure, profile x0 [m], profile [m])."""
@@ -111,7 +113,7 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
     t0 = time.perf_counter()
     veh, track, st, px0, profile = _case()
     t_setup_case = time.perf_counter() - t0
-    speed, duration = 350 / 3.6, 5.0
+    speed, duration = from_kmh(350), 5.0
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     echo(
         f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
@@ -134,7 +136,7 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
             echo(
                 f"{epb} element(s)/bay, dt = {dt:g} s, gamma = {gamma:g}: {dofs} DOFs ({n_rail} rail), "
                 f"{int(round(duration / dt))} steps, median {med:.3f} s/run over {repeats} (min {best:.3f}), "
-                f"per-run set-up {setup * 1e3:.1f} ms, case set-up {t_setup_case * 1e3:.0f} ms; "
+                f"per-run set-up {to_ms(setup):.1f} ms, case set-up {to_ms(t_setup_case):.0f} ms; "
                 f"peak car-body acc {np.abs(res.carbody_acc).max():.3f} m/s^2"
             )
             out[(epb, dt)] = med

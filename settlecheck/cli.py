@@ -197,9 +197,11 @@ def _print_notes(rp, rules=None) -> None:
 
 def _duration(seconds: float) -> str:
     """A CPU-time estimate [s] in the unit that reads best."""
+    from settlecheck.units import to_hours, to_minutes
+
     if seconds < 120:
         return "< 1 s" if seconds < 1 else f"{seconds:.0f} s"
-    return f"{seconds / 60:.0f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"
+    return f"{to_minutes(seconds):.0f} min" if seconds < 7200 else f"{to_hours(seconds):.1f} h"
 
 
 @main.command()

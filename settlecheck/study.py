@@ -73,7 +73,7 @@ from settlecheck.rules.evaluate import (
     with_record_need,
 )
 from settlecheck.rules.registry import RuleRegistry
-from settlecheck.units import to_mm
+from settlecheck.units import to_mm, to_ms
 
 
 def timestamp() -> str:
@@ -655,8 +655,8 @@ def validity_flags(rp, groups: list[GroupResult]) -> list[ValidityFlag]:
                 ValidityFlag(
                     "contact-loss",
                     case,
-                    f"a wheel lost contact for {loss * 1e3:.1f} ms at the design settlement "
-                    f"(>= {CONTACT_LOSS_MIN_DURATION * 1e3:g} ms): fails the running-safety check",
+                    f"a wheel lost contact for {to_ms(loss):.1f} ms at the design settlement "
+                    f"(>= {to_ms(CONTACT_LOSS_MIN_DURATION):g} ms): fails the running-safety check",
                     fails=True,
                 )
             )

@@ -3,7 +3,8 @@
 Inside settlecheck every quantity is SI (m, s, N, kg). Display units (mm, km/h, kN, g) appear only at the
 edges: in the project file (keys carry their unit, converted once by the schema), in the ``to_json``
 methods of the result types and in printed or plotted output. Those edges use the helpers below instead
-of bare ``* 3.6`` or ``* 1e3`` factors.
+of bare ``* 3.6`` or ``* 1e3`` factors (``scripts/architecture_counts.py`` lists the candidates left; the
+report's sections module still converts with bare factors while its computations move to the study).
 """
 
 from __future__ import annotations
@@ -58,3 +59,51 @@ def to_kn(f_n):
 def to_g(a_ms2):
     """Acceleration [m/s^2] -> [g] (with :data:`G_ACCEL`)."""
     return a_ms2 / G_ACCEL
+
+
+def to_ms(t_s):
+    """Time [s] -> [ms]."""
+    return t_s * 1e3
+
+
+def to_km(x_m):
+    """Length [m] -> [km] (chainages)."""
+    return x_m / 1e3
+
+
+def to_mn_per_m(k_n_per_m):
+    """Stiffness [N/m] -> [MN/m] (also a bending stiffness [N m^2] -> [MN m^2])."""
+    return k_n_per_m / 1e6
+
+
+def to_kns_per_m(c_ns_per_m):
+    """Damping [N s/m] -> [kN s/m]."""
+    return c_ns_per_m / 1e3
+
+
+PERMILLE = 1e-3
+"""One per mille [-] (an angle [rad] or a slope in per mille)."""
+
+
+def to_permille(x):
+    """Ratio or small angle [-] or [rad] -> [per mille] (divided by :data:`PERMILLE`)."""
+    return x / PERMILLE
+
+
+def to_mm2(x_m2):
+    """Area or PSD numerator [m^2] -> [mm^2] (a PSD [m^2/(1/m)] -> [mm^2/(1/m)])."""
+    return x_m2 * 1e6
+
+
+HOUR = 3600.0
+"""One hour [s]."""
+
+
+def to_hours(t_s):
+    """Time [s] -> [h]."""
+    return t_s / HOUR
+
+
+def to_minutes(t_s):
+    """Time [s] -> [min]."""
+    return t_s / 60

@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from settlecheck.units import from_kmh
+
 ALL_PASS = "all-speeds-pass"
 """Every speed of the grid passes: the admissible speed is at least the highest study speed."""
 LIMITED = "limited"
@@ -49,7 +51,7 @@ class AdmissibleSpeed:
 def admissible_speed(
     grid: Sequence[tuple[float, str | None]],
     evaluate: Callable[[float], str | None] | None = None,
-    resolution: float = 5.0 / 3.6,
+    resolution: float = from_kmh(5.0),
     max_steps: int = 8,
 ) -> AdmissibleSpeed:
     """Highest speed up to which every rule holds, refined by bisection.

@@ -223,8 +223,16 @@ def _force_samples(res, zone, filt: FilterSpec, practice: Practice) -> np.ndarra
 
 
 def wheel_unloading_rate(res, zone, filt: FilterSpec = FilterSpec(), practice: Practice = PEAK) -> float:
-    """(P0 - P(t)) / P0 by ``practice`` (default the peak over wheels and time), positive part only (static-load
-    form) [-]."""
+    """Wheel unloading rate (P0 - P(t)) / P0 by ``practice`` (default the peak over wheels and time), positive part
+    only (static-load form), Eq. (I1) of docs/theory.md, "Indices" [-].
+
+    References
+    ----------
+    Zhai, W., Wang, K., Cai, C. (2009). Fundamentals of vehicle-track coupled dynamics. *Vehicle System
+    Dynamics* 47(11), 1349-1376. DOI 10.1080/00423110802621561.
+    GB/T 5599-2019. *Specification for dynamic performance assessment and testing verification of rolling
+    stock*. Standardization Administration of China, Beijing, 2019.
+    """
     if practice.is_plain_peak:
         return float(max(0.0, np.max(unloading_samples(res, zone, filt, keep="max"), initial=0.0)))
     p0 = res.static_load[None, :]
@@ -241,7 +249,8 @@ def wheel_rail_force(res, zone, filt: FilterSpec = FilterSpec(), practice: Pract
 
 
 def sperling_frequency_factor(f: np.ndarray, direction: str = "vertical") -> np.ndarray:
-    """GB/T 5599-2019 frequency correction F(f) of the Sperling index (docs/theory.md, "Indices") [-]."""
+    """GB/T 5599-2019 frequency correction F(f) of the Sperling index at frequencies ``f`` [Hz], the F of Eq. (I2)
+    (docs/theory.md, "Indices") [-]."""
     f = np.asarray(f, dtype=float)
     if direction == "vertical":
         return np.where(f < 5.9, 0.325 * f**2, np.where(f < 20.0, 400.0 / f**2, 1.0))
@@ -251,10 +260,19 @@ def sperling_frequency_factor(f: np.ndarray, direction: str = "vertical") -> np.
 def sperling_segment(
     a: np.ndarray, fs: float, window: str = "hann", f_band=(0.5, 40.0), direction: str = "vertical"
 ) -> float:
-    """Sperling W of one segment, GB/T 5599-2019 harmonic form with A in m/s^2 (constant 3.57) [-].
+    """Sperling W of one segment ``a`` [m/s^2] sampled at ``fs`` [Hz], GB/T 5599-2019 harmonic form with A in m/s^2
+    (constant 3.57) [-].
 
-    W = (sum_i W_i^10)^(1/10), W_i = 3.57 [(A_i^3 / f_i) F(f_i)]^(1/10), A_i the single-sided peak
-    amplitude of harmonic i (window with coherent-gain correction).
+    W = (sum_i W_i^10)^(1/10), W_i = 3.57 [(A_i^3 / f_i) F(f_i)]^(1/10), Eq. (I2) of docs/theory.md, "Indices",
+    A_i the single-sided peak amplitude of harmonic i (window with coherent-gain correction), f_i in ``f_band``
+    [Hz].
+
+    References
+    ----------
+    GB/T 5599-2019. *Specification for dynamic performance assessment and testing verification of rolling
+    stock*. Standardization Administration of China, Beijing, 2019.
+    Zhang, Z., Zhou, J., et al. (2023). *J. Tongji Univ. (Nat. Sci.)*. DOI 10.11908/j.issn.0253-374x.22146
+    (W depends on the segment length: 5 s in the 2019 edition, 18-20 s in the 1985 edition).
     """
     n = len(a)
     x = a - np.mean(a)

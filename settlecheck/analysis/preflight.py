@@ -40,13 +40,14 @@ from settlecheck.config.project import ResolvedProject
 from settlecheck.config.variants import affected_trains
 from settlecheck.errors import InputError, NumericalError
 from settlecheck.excitation.irregularity import read_profile_csv
+from settlecheck.units import HOUR, to_hours, to_mm
 
 MAX_MEMORY_BYTES = 2 * 1024**3
 """Largest accepted estimated peak memory of one worker process [B] (2 GiB) without ``--force``."""
 MAX_RUNS = 20_000
 """Largest accepted number of simulated runs of a study [-] without ``--force`` (about 4 h on 2 cores at
 the measured 0.75 s per run of the full sample study)."""
-MAX_CPU_SECONDS = 8 * 3600.0
+MAX_CPU_SECONDS = 8 * HOUR
 """Largest accepted estimated CPU time of the simulations of a study [s] without ``--force``: 8 CPU hours,
 the 4 h on 2 cores that :data:`MAX_RUNS` stands for at the default time step; a small ``dt_s`` reaches it with
 few runs."""
@@ -176,8 +177,8 @@ def check_design_settlement(rp: ResolvedProject) -> None:
             raise InputError(
                 rp.file,
                 key,
-                f"{what} {d * 1e3:g} mm lies outside line[{i}].settlement_range_mm = [{lo * 1e3:g}, {hi * 1e3:g}] "
-                f"(line {ln.name!r}); allowed: {lo * 1e3:g} <= design_settlement_mm <= {hi * 1e3:g}. Widen "
+                f"{what} {to_mm(d):g} mm lies outside line[{i}].settlement_range_mm = [{to_mm(lo):g}, {to_mm(hi):g}] "
+                f"(line {ln.name!r}); allowed: {to_mm(lo):g} <= design_settlement_mm <= {to_mm(hi):g}. Widen "
                 "the settlement range to cover the design settlement (the search and its verification run "
                 "cover the range only)",
             )
@@ -374,8 +375,8 @@ def check_size(rp: ResolvedProject, size: StudySize) -> None:
         raise InputError(
             rp.file,
             "analysis.dt_s",
-            f"value {a.dt:g} s: the study's {size.runs} runs need an estimated {size.cpu_seconds / 3600:.3g} CPU "
+            f"value {a.dt:g} s: the study's {size.runs} runs need an estimated {to_hours(size.cpu_seconds):.3g} CPU "
             f"hours (at {SECONDS_PER_LANE_STEP:g} s per time step of the benchmark); allowed: <= "
-            f"{MAX_CPU_SECONDS / 3600:g} CPU hours. The default dt_s = 2.5e-4 s is converged to 0.5 %; use a "
+            f"{to_hours(MAX_CPU_SECONDS):g} CPU hours. The default dt_s = 2.5e-4 s is converged to 0.5 %; use a "
             "larger dt_s, fewer runs, or pass --force",
         )

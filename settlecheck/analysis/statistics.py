@@ -9,6 +9,12 @@ channels. Sampling along the track is by each channel's own position, over the e
 Point samples and sliding means are linear in the signal, so for a superposed result r0 + d g they are those of
 r0 plus d times those of g (:func:`linear_samples` computes them once); window peaks and every reduction are
 not, and are taken per settlement.
+
+References
+----------
+GB/T 5599-2019. *Specification for dynamic performance assessment and testing verification of rolling stock*.
+Standardization Administration of China, Beijing, 2019 (the 99.85th percentile of point samples and the mean +
+k sigma of window peaks of its rules; docs/evaluation.md).
 """
 
 from __future__ import annotations

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from settlecheck.model import rail as railmod
+from settlecheck.units import kmh_key, to_kmh
 
 WINDOW_BAYS = 12
 """Fastener bays of the analysed window segment [-] (growths within 2 % of a 24-bay segment on the stacks
@@ -312,7 +313,7 @@ class TimeStep:
             "limited_by": None
             if self.limited_by is None
             else {"subsystem": self.limited_by.subsystem, "detail": self.limited_by.detail},
-            "checked_speeds_kmh": [round(v * 3.6, 6) for v in self.speeds],
+            "checked_speeds_kmh": [kmh_key(v) for v in self.speeds],
         }
 
 
@@ -355,7 +356,7 @@ def checked_speeds(rp, extra: tuple[float, ...] = ()) -> tuple[float, ...]:
         if len(grid) <= MAX_GRID_SPEEDS:
             speeds.update(grid)
         lo, hi = min(grid), max(grid)
-        n = int(np.ceil((hi - lo) * 3.6 / SPEED_FILL_KMH - 1e-9))
+        n = int(np.ceil(to_kmh(hi - lo) / SPEED_FILL_KMH - 1e-9))
         speeds.update(np.linspace(lo, hi, n + 1).tolist() if n > 0 else [])
     return tuple(sorted(round(v, 9) for v in speeds))
 
@@ -382,7 +383,7 @@ def step_refusal(
             if g > WINDOW_GROWTH_LIMIT:
                 return StepRefusal(
                     f"moving {sub.name.replace('rail on', 'rail window on')}",
-                    f"growth {g:.3f} per window shift at {v * 3.6:.0f} km/h (limit {WINDOW_GROWTH_LIMIT:g})",
+                    f"growth {g:.3f} per window shift at {to_kmh(v):.0f} km/h (limit {WINDOW_GROWTH_LIMIT:g})",
                 )
     return None
 

@@ -17,7 +17,7 @@ from settlecheck.config._schema import from_dict, spec
 from settlecheck.config.provenance import Provenance
 from settlecheck.config.textfile import read_user_toml
 from settlecheck.errors import InputError
-from settlecheck.units import G_ACCEL  # also imported from here by the vehicle model
+from settlecheck.units import G_ACCEL, to_kn  # G_ACCEL also imported from here by the vehicle model
 
 DATA_CHECK_TOLERANCE = 0.02
 """Largest accepted relative difference [-] between a stored check value (a girder's ``first_frequency_hz``, a
@@ -98,8 +98,8 @@ class VehicleData:
             raise InputError(
                 file,
                 f"{path}.reference_static_wheel_load_kN".lstrip("."),
-                f"value {ref / 1e3:g} kN differs by {100 * (ref / p0 - 1):+.1f} % from P0 = g (Mc/8 + Mt/4 + Mw/2) = "
-                f"{p0 / 1e3:.3f} kN of car {self.formation[0]!r} (the first of the formation); allowed: within "
+                f"value {to_kn(ref):g} kN differs by {100 * (ref / p0 - 1):+.1f} % from P0 = g (Mc/8 + Mt/4 + Mw/2) = "
+                f"{to_kn(p0):.3f} kN of car {self.formation[0]!r} (the first of the formation); allowed: within "
                 f"{100 * DATA_CHECK_TOLERANCE:g} %. Check the masses (kg, whole car body, one bogie, one wheelset) "
                 "or the data sheet's value",
             )

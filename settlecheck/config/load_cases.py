@@ -13,19 +13,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from settlecheck.units import from_kmh, to_kmh
+
 CHECK_SPEED_FACTOR = 1.2
 """Default check speed as a multiple of the train's highest operating speed [-]."""
 ACCEPTANCE_MIN_CARS = 8
 """Fewest cars of a train whose load cases support an acceptance [-]: a full-length CRH unit (8 cars); a shorter
 train under-represents the build-up of a resonance over the passing cars."""
-ACCEPTANCE_STEP = 10.0 / 3.6
+ACCEPTANCE_STEP = from_kmh(10.0)
 """Largest speed step of an acceptance sweep [m/s] (10 km/h): below the half-power width 2 zeta v of a girder
 resonance for zeta >= 2.5 % above 200 km/h, and the resonance speeds themselves are swept."""
 RESONANCE_MODES = 3
 """Girder modes whose resonance speeds are computed (the first three vertical modes)."""
 RESONANCE_ORDERS = 4
 """Harmonics k = 1 .. 4 of the car passing frequency (EN 1991-2 practice: lambda = d / k)."""
-SPEED_MATCH = 0.5 / 3.6
+SPEED_MATCH = from_kmh(0.5)
 """A studied speed within this of a resonance speed counts as including it [m/s]."""
 
 
@@ -107,14 +109,14 @@ def demonstration_reasons(
         why.append(f"{cars} car(s), fewer than a full-length train ({ACCEPTANCE_MIN_CARS})")
     s = np.asarray(sorted(speeds))
     if s[-1] < v_check - SPEED_MATCH:
-        why.append(f"speeds end at {s[-1] * 3.6:.0f} km/h, below the check speed {v_check * 3.6:.0f} km/h")
+        why.append(f"speeds end at {to_kmh(s[-1]):.0f} km/h, below the check speed {to_kmh(v_check):.0f} km/h")
     inside = s[(s >= min(operating) - 1e-9) & (s <= v_check + SPEED_MATCH)]
     widest = float(np.max(np.diff(inside), initial=0.0))
     if len(inside) < 2:
         why.append("one speed, no speed sweep")
     elif widest > ACCEPTANCE_STEP + 1e-9:
-        why.append(f"speed step {widest * 3.6:.0f} km/h, coarser than {ACCEPTANCE_STEP * 3.6:.0f} km/h")
+        why.append(f"speed step {to_kmh(widest):.0f} km/h, coarser than {to_kmh(ACCEPTANCE_STEP):.0f} km/h")
     missed = [r for r in resonances if np.min(np.abs(s - r.speed)) > SPEED_MATCH]
     if missed:
-        why.append(f"{len(missed)} resonance speed(s) not analysed (first {missed[0].speed * 3.6:.1f} km/h)")
+        why.append(f"{len(missed)} resonance speed(s) not analysed (first {to_kmh(missed[0].speed):.1f} km/h)")
     return why

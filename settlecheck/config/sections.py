@@ -16,6 +16,7 @@ import numpy as np
 
 from settlecheck.config import library
 from settlecheck.errors import InputError
+from settlecheck.units import to_kns_per_m, to_mn_per_m
 
 _TOL = 1e-9
 """Tolerance of matching section boundaries [m]."""
@@ -219,8 +220,9 @@ def require_uniform_pad(rp) -> None:
             raise InputError(
                 rp.file,
                 f"track.section[{i}].stack",
-                f"stack {st.id!r} has the rail pad k = {la.stiffness / 1e6:g} MN/m, c = {la.damping / 1e3:g} kN s/m; "
-                f"track.section[0] ({ref.id!r}) has k = {k0 / 1e6:g} MN/m, c = {c0 / 1e3:g} kN s/m. The time "
+                f"stack {st.id!r} has the rail pad k = {to_mn_per_m(la.stiffness):g} MN/m, "
+                f"c = {to_kns_per_m(la.damping):g} kN s/m; track.section[0] ({ref.id!r}) has "
+                f"k = {to_mn_per_m(k0):g} MN/m, c = {to_kns_per_m(c0):g} kN s/m. The time "
                 "integration needs one rail pad along the line (the layers below it may differ); allowed: the "
                 "same top layer in every stack",
             )

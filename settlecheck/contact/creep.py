@@ -14,6 +14,19 @@
 * FASTSIM: Kalker, J.J. (1982), "A fast algorithm for the simplified theory of rolling contact", *Vehicle
   System Dynamics* 11(1):1-13, DOI 10.1080/00423118208968684, with the flexibilities L1 = 8a/(3 C11 G),
   L2 = 8a/(3 C22 G), L3 = pi a sqrt(a/b) / (4 C23 G) so that it reproduces the linear theory at small creep.
+
+Units: forces [N], moments [N m], semi-axes [m], creepages [-], spin [1/m], G [Pa] (docs/spatial.md, "Coupled
+spatial model").
+
+References
+----------
+Kalker, J. J. (1967). *On the rolling contact of two elastic bodies in the presence of dry friction*. PhD thesis,
+TH Delft.
+Kalker, J. J. (1990). *Three-Dimensional Elastic Bodies in Rolling Contact*. Kluwer, Dordrecht.
+Kalker, J. J. (1982). A fast algorithm for the simplified theory of rolling contact. *Vehicle System Dynamics*
+11(1), 1-13.
+Shen, Z. Y., Hedrick, J. K., Elkins, J. A. (1983). A comparison of alternative creep force models for rail vehicle
+dynamic analysis. Proc. 8th IAVSD Symposium, Cambridge MA, 591-605.
 """
 
 from __future__ import annotations

@@ -28,6 +28,7 @@ from scipy.optimize import brentq
 
 from settlecheck.contact.profiles import Profile
 from settlecheck.errors import InputError
+from settlecheck.units import to_mm
 
 CANT_1_40 = math.atan(1 / 40)
 """Rail cant 1:40 [rad]."""
@@ -127,7 +128,7 @@ def _rail_surface(rail: Profile, side: int, gauge: float, gauge_depth: float, ca
     gauge_side = (u > 0) & (z1 >= top - gauge_depth)
     if not gauge_side.any():
         raise InputError(
-            "<contact>", "gauge_depth", f"rail {rail.id!r} has no gauge face {gauge_depth * 1e3:g} mm deep"
+            "<contact>", "gauge_depth", f"rail {rail.id!r} has no gauge face {to_mm(gauge_depth):g} mm deep"
         )
     y_face = y1[gauge_side].min() if side > 0 else y1[gauge_side].max()
     y1 = y1 + (side * gauge / 2 - y_face)

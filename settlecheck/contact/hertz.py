@@ -12,7 +12,12 @@ directions [1/m], A' = min(A, B), B' = max(A, B) and e the eccentricity of the c
 
 On a wheel: A = cos(delta_w) / (2 r) (the rail is straight along x; delta_w the contact-normal angle to the
 wheel radius), B = (kappa_wheel + kappa_rail) / 2 with the signed lateral profile curvatures of
-:mod:`settlecheck.contact.geometry`.
+:mod:`settlecheck.contact.geometry`. Units: curvatures [1/m], forces [N], lengths [m], moduli [Pa]; the spatial
+model's use of it is described in docs/spatial.md, "Coupled spatial model".
+
+References
+----------
+Johnson, K. L. (1985). *Contact Mechanics*. Cambridge University Press, Cambridge, section 4.2.
 """
 
 from __future__ import annotations

@@ -24,6 +24,7 @@ from scipy.interpolate import CubicSpline
 from settlecheck.config import library
 from settlecheck.config.spatial_data import ProfileData
 from settlecheck.errors import InputError
+from settlecheck.units import to_mm
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,7 @@ def arc_rail_head(
         x_end = width / 2
         if not -r <= x_end - xc <= r:
             raise InputError(
-                "<profile>", "breakpoint_widths_mm", f"width {width * 1e3:g} mm unreachable by arc R{r * 1e3:g}"
+                "<profile>", "breakpoint_widths_mm", f"width {to_mm(width):g} mm unreachable by arc R{to_mm(r):g}"
             )
         phi = math.asin((x_end - xc) / r)
         centres.append((xc, zc, r))

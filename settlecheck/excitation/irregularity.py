@@ -23,6 +23,7 @@ import numpy as np
 from settlecheck.config.library import SpectrumData
 from settlecheck.config.textfile import read_user_text
 from settlecheck.errors import InputError
+from settlecheck.units import from_mm
 
 _UNIT_TO_M2 = {
     "mm2_per_cycle_per_m": 1e-6,
@@ -73,8 +74,17 @@ shipped spectrum, tests/test_irregularity.py; numpy alone, so a run does not imp
 
 
 def target_rms(spectrum: SpectrumData, band_m: tuple[float, float]) -> float:
-    """sqrt(integral of S df) over the wavelength band [m] (Gauss-Legendre on geometric panels between the
-    breaks of the spectrum, where it is smooth)."""
+    """Target RMS sigma = sqrt(integral of S df) over the wavelength band ``band_m`` [m], Eq. (E1)
+    (docs/theory.md, "Track irregularity") [m] (Gauss-Legendre on geometric panels between the breaks of the
+    spectrum, where it is smooth).
+
+    References
+    ----------
+    TB/T 3352-2014. *PSD of ballastless track irregularities of high-speed railway*. National Railway
+    Administration of China, Beijing, 2014.
+    Zhai, W. (2020). *Vehicle-Track Coupled Dynamics: Theory and Applications*. Springer, Singapore.
+    DOI 10.1007/978-981-32-9283-3.
+    """
     f_lo, f_hi = 1.0 / band_m[1], 1.0 / band_m[0]
     pts = [b for b in spectrum.breaks if f_lo < b < f_hi]
     edges = [f_lo, *pts, f_hi]
@@ -140,8 +150,8 @@ def generate_sample(
 ) -> ProfileSample:
     """Seeded random sample of the profile over [x0, x0 + length] [m].
 
-    r(x) = sum_k a_k cos(2 pi f_k (x - x0) + phi_k), a_k = sqrt(2 S(f_k) df), phi_k ~ U(0, 2 pi) (spectral
-    representation, Shinozuka & Jan 1972; docs/theory.md, "Track irregularity").
+    r(x) = sum_k a_k cos(2 pi f_k (x - x0) + phi_k), a_k = sqrt(2 S(f_k) df), phi_k ~ U(0, 2 pi), Eq. (E2)
+    (spectral representation; docs/theory.md, "Track irregularity"); r [m], f_k [1/m], S [m^2/(1/m)].
 
     Parameters
     ----------
@@ -167,6 +177,13 @@ def generate_sample(
         number of ``dx``), so that a point of track gets the same value whatever stretch is sampled: a longer run-in
         or evaluation zone extends the track, it does not redraw it. None: x_ref = x0 and the period is the next
         power of two of the grid.
+
+    References
+    ----------
+    Shinozuka, M., Jan, C.-M. (1972). Digital simulation of random processes and its applications. *J. Sound
+    Vib.* 25(1), 111-128.
+    Zhai, W. (2020). *Vehicle-Track Coupled Dynamics: Theory and Applications*. Springer, Singapore.
+    DOI 10.1007/978-981-32-9283-3.
     """
     if dx > band_m[0] / 4:
         raise ValueError(f"dx = {dx} m does not resolve the {band_m[0]} m wavelength")
@@ -274,6 +291,15 @@ def rms_scatter(spectrum: SpectrumData, band_m: tuple[float, float], length: flo
         Wavelength band [m].
     length : float
         Length of the stretch over which the RMS is taken [m].
+
+    Notes
+    -----
+    Eq. (E3) of docs/theory.md, "Track irregularity".
+
+    References
+    ----------
+    Bendat, J. S., Piersol, A. G. (2010). *Random Data: Analysis and Measurement Procedures*, 4th ed. Wiley,
+    Hoboken, section 8.2.
     """
     f_lo, f_hi = 1.0 / band_m[1], 1.0 / band_m[0]
     df = 1.0 / (8.0 * length)  # resolves the phase 2 pi f tau over tau <= L in steps of pi / 4
@@ -349,7 +375,7 @@ def _parse_profile_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if data is not None and data.shape[1] == 2 and data.shape[0] >= 2:
         xs, zs = data[:, 0], data[:, 1]
         if np.all(np.isfinite(data)) and np.all(np.diff(xs) > 0):
-            return np.ascontiguousarray(xs), zs * 1e-3
+            return np.ascontiguousarray(xs), from_mm(zs)
     return _parse_rows(path, text)
 
 
@@ -371,7 +397,7 @@ def _parse_rows(path: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
         if xs and xv <= xs[-1]:
             raise InputError(str(path), f"line {lineno}", f"x_m = {xv} must be greater than the previous {xs[-1]}")
         xs.append(xv)
-        zs.append(zv * 1e-3)
+        zs.append(from_mm(zv))
     if len(xs) < 2:
         raise InputError(str(path), "", "needs at least two data rows")
     return np.array(xs), np.array(zs)

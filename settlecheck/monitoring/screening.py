@@ -34,6 +34,7 @@ from settlecheck.monitoring.static import (
 )
 from settlecheck.monitoring.surveys import SurveyTable
 from settlecheck.rules.evaluate import STATUS_FAIL, ActiveRule
+from settlecheck.units import to_permille
 
 MM = 1e-3
 DEFAULT_MARGIN = 0.8
@@ -205,7 +206,7 @@ class LineScreening:
                     "uniform_mm": _round(s.uniform / MM),
                     "differential_mm": _round(s.differential / MM),
                     "rail_peak_mm": _round(s.rail_peak / MM),
-                    "angle_permille": _round(s.angle / 1e-3),
+                    "angle_permille": _round(to_permille(s.angle)),
                 }
                 for s in self.surveys
             ],

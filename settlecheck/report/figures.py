@@ -20,7 +20,7 @@ from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
 from settlecheck.excitation.irregularity import psd
-from settlecheck.units import to_mm
+from settlecheck.units import to_kn, to_mm, to_mm2
 
 WIDTH_IN = 7.0
 """Figure width [in]: the text width of an A4 page with 14 mm margins (6.9 in)."""
@@ -227,16 +227,18 @@ def irregularity_sample(sample, spectrum, band_m, title: str) -> str:
     nper = min(len(sample.z), int(512 / sample.dx))
     f, s = scipy.signal.welch(sample.z, fs=1 / sample.dx, nperseg=nper)
     band = (f >= 1 / band_m[1]) & (f <= 1 / band_m[0])
-    fb, sb = f[band], s[band] * 1e6
+    fb, sb = f[band], to_mm2(s[band])
     if len(fb) > 2 * _buckets():  # log-spaced buckets: equal width on the log axis
         edges = np.unique(np.searchsorted(fb, np.logspace(np.log10(fb[0]), np.log10(fb[-1]), _buckets() + 1)))
         fb = np.sqrt(fb[edges[:-1]] * fb[np.maximum(edges[1:] - 1, edges[:-1])])
-        sb = np.array([np.mean(s[band][a:b]) * 1e6 for a, b in zip(edges[:-1], np.maximum(edges[1:], edges[:-1] + 1))])
+        sb = np.array(
+            [to_mm2(np.mean(s[band][a:b])) for a, b in zip(edges[:-1], np.maximum(edges[1:], edges[:-1] + 1))]
+        )
     ax2.loglog(fb, sb, color="0.35", linewidth=0.7, label="sample (Welch)")
     # the legend column is narrow: the spectrum's id goes into the caption, the legend says "target spectrum"
     if spectrum is not None:
         ff = np.logspace(np.log10(1 / band_m[1]), np.log10(1 / band_m[0]), 200)
-        ax2.loglog(ff, psd(spectrum, ff) * 1e6, color="black", linestyle="--", linewidth=1.2, label="target spectrum")
+        ax2.loglog(ff, to_mm2(psd(spectrum, ff)), color="black", linestyle="--", linewidth=1.2, label="target spectrum")
     ax2.set_xlabel("spatial frequency f [1/m]")
     ax2.set_ylabel("PSD [mm²/(1/m)]")
     for axis in (ax2.xaxis, ax2.yaxis):  # plain-text powers of ten: no mathtext parsing, no minor labels
@@ -446,9 +448,9 @@ def time_histories(res, title: str) -> str:
     ax1.set_ylabel("car-body acc. [m/s²]")
     ax1.set_title(title, loc="left")
     for i, (w, lab) in enumerate(((0, "wheel 1"), (-1, "last wheel"))):
-        td, fd = decimate(res.t, res.wheel_force[:, w] / 1e3, nb)
+        td, fd = decimate(res.t, to_kn(res.wheel_force[:, w]), nb)
         ax2.plot(td, fd, label=lab, color=SERIES[i][0], linestyle=SERIES[i][1], linewidth=0.6)
-    ax2.axhline(res.static_load[0] / 1e3, color="0.3", linestyle=":", label="P₀ (wheel 1)")
+    ax2.axhline(to_kn(res.static_load[0]), color="0.3", linestyle=":", label="P₀ (wheel 1)")
     ax2.set_ylabel("wheel-rail force [kN]")
     for g in range(res.girder_disp.shape[1]):
         td, zd = decimate(res.t, to_mm(res.girder_disp[:, g]), nb)

@@ -25,7 +25,7 @@ from settlecheck.report.files import write_json
 from settlecheck.report.outputs import write_text_atomic
 from settlecheck.report.render import environment, write_pdf
 from settlecheck.study import timestamp
-from settlecheck.units import to_kmh
+from settlecheck.units import to_km, to_kmh
 
 MM = 1e-3
 WORST_ROWS = 20
@@ -38,7 +38,7 @@ def utilisation_figure(result: MonitoringResult) -> str:
     dyn = result.dynamic_utilisation
     nrows = 1 if dyn is None else 2
     fig, axes = figures._grid(nrows, 1, 1.7, legend="right")
-    ch_km = result.line.chainages / 1e3
+    ch_km = to_km(result.line.chainages)
     names = result.surveys.surveys
     panels = [("static", np.stack([s.max_utilisation for s in result.static.surveys]))]
     if dyn is not None:
