@@ -178,3 +178,28 @@ def test_the_shipped_indices_evaluate_through_the_catalogue():
                 assert got == direct[r.index](r), r.id
                 seen.add(r.index)
     assert seen == set(direct)
+
+
+KEY_PLACES_LEFT = {
+    "settlecheck/analysis/catalogue.py",  # the catalogue itself
+    "settlecheck/analysis/indices.py",  # summary(): output names of the simulate command, two equal index keys
+    "settlecheck/cli.py",  # prints summary()
+    "settlecheck/monitoring/modes.py",  # the static line checks: one failure mode per index
+    "settlecheck/monitoring/screening.py",
+    "settlecheck/monitoring/static.py",
+    "settlecheck/report/monitor.py",
+}
+"""Modules that may still write an index key as a string constant (docs/architecture.md, "Design decisions")."""
+
+
+def test_index_keys_are_written_only_in_the_catalogue_and_the_known_places():
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("architecture_counts", root / "scripts" / "architecture_counts.py")
+    counts = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(counts)
+    places = set(counts.counts(root)["index_key_places"])
+    assert "settlecheck/analysis/catalogue.py" in places  # the count sees the keys at all
+    assert places <= KEY_PLACES_LEFT, sorted(places - KEY_PLACES_LEFT)

@@ -33,8 +33,8 @@ def test_design_values_past_contact_loss_come_from_full_runs(severe):
 
 def test_contact_loss_is_its_own_failing_outcome(severe):
     block = severe.groups[0].realizations[0]
-    if block.design_contact_loss < 1e-3:
-        pytest.skip("no wheel lifted for 1 ms at 150 mm in this case")
+    # the precondition: at 150 mm and 450 km/h a wheel lifts for at least the 1 ms that makes a loss of contact
+    assert block.design_contact_loss >= 1e-3, f"precondition: contact lost for {block.design_contact_loss} s"
     assert severe.design_check.contact_loss and not severe.design_check.passed
     flag = next(f for f in severe.validity if f.kind == "contact-loss")
     assert flag.fails and "ms" in flag.detail
