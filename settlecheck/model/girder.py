@@ -4,6 +4,12 @@ Mode n of a girder with calculation span L: phi_n(xi) = sin(n pi xi / L) between
 the left bearing); the overhangs beyond the bearings follow the end rotation, phi_n = phi_n'(0) xi
 (left) and phi_n'(L) (xi - L) (right), so a sagging span lifts its overhangs. Modal mass m L / 2 (the
 overhang mass, l_b1 / L ~ 2 % of the span, is neglected), omega_n = (n pi / L)^2 sqrt(EI / m).
+
+The girder coupling is Eq. (G1) of docs/theory.md, "Girders"; L [m], EI [N m^2], m [kg/m], omega [rad/s].
+
+References
+----------
+Fryba, L. (1999). *Vibration of Solids and Structures under Moving Loads*, 3rd ed. Thomas Telford, London.
 """
 
 from __future__ import annotations

@@ -4,6 +4,14 @@ The moving window is a uniform rail of ``n_bays`` fastener bays with ``elements_
 bay; fasteners sit on the bay nodes, both window ends are free and rest on a fastener. Because the
 window is uniform, the matrices do not change when it shifts: the effective Newmark matrix is factorised
 once. Banded storage: ``band[d, i] = A[i, i + d]`` for d = 0..3 (symmetric, half-bandwidth 3).
+
+The rail equation is Eq. (R1) of docs/theory.md, "Rail and fasteners"; lengths [m], EI [N m^2], masses per
+length [kg/m], fastener stiffness [N/m] and damping [N s/m].
+
+References
+----------
+Zhai, W. (2020). *Vehicle-Track Coupled Dynamics: Theory and Applications*. Springer, Singapore.
+DOI 10.1007/978-981-32-9283-3.
 """
 
 from __future__ import annotations

@@ -8,6 +8,15 @@ positive nose-down: a point at longitudinal offset s (positive forward) of a bod
 
 The kernel only sees generic blocks (``n_dof_per_car`` may differ for a later spatial model or the
 sprung-mass benchmark vehicle), so nothing downstream is tied to 10 DOF.
+
+The equations of motion of a car are Eq. (V1) of docs/theory.md, "Vehicle model".
+
+References
+----------
+Zhai, W. (2020). *Vehicle-Track Coupled Dynamics: Theory and Applications*. Springer, Singapore.
+DOI 10.1007/978-981-32-9283-3.
+Zhai, W., Wang, K., Cai, C. (2009). Fundamentals of vehicle-track coupled dynamics. *Vehicle System Dynamics*
+47(11), 1349-1376. DOI 10.1080/00423110802621561.
 """
 
 from __future__ import annotations
