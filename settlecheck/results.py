@@ -1314,6 +1314,9 @@ class StudyResult:
     :mod:`settlecheck.analysis.provenance`)."""
     limit_verification: dict | None = None
     """The verification file of the limits in display form (None: no limit verified by a record)."""
+    transition: Any = None
+    """:class:`settlecheck.rules.transition.TransitionResult`: the runs across the track-section boundaries, the
+    static transition rules and the critical embankment settlement (None without track sections)."""
 
     @property
     def dynamic_threshold(self) -> GoverningCase:
@@ -1447,6 +1450,7 @@ class StudyResult:
                 "trains": [t.to_json() for t in self.load_cases],
             },
             "not_evaluable": [r.to_json() for r in self.records if not r.evaluable],
+            "transition": None if self.transition is None else self.transition.to_json(),
         }
 
     @property

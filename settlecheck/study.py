@@ -73,6 +73,7 @@ from settlecheck.rules.evaluate import (
     with_record_need,
 )
 from settlecheck.rules.registry import RuleRegistry
+from settlecheck.rules.transition import transition_study
 from settlecheck.units import to_mm, to_ms
 
 
@@ -204,8 +205,15 @@ def run_study(
         admissible=speeds,
         identical=identical_inputs(base.groups, base.keys),
     )
+    transition = transition_study(base.rp, base.ctx, base.active, base.crit, cache, jobs, scheduler, progress)
+    if transition is not None and not transition.passed:  # a failing transition rule fails the check
+        fail = dict(status="fail", statement=verdict_statement("fail", False))
+        result = replace(
+            result, design_check=replace(result.design_check, passed=False), verdict=replace(result.verdict, **fail)
+        )
     return replace(
         result,
+        transition=transition,
         cache_dir=cache.dir,
         inputs=inputs,
         environment=software_environment(),

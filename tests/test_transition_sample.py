@@ -42,15 +42,20 @@ def test_transition_sample_runs_end_to_end_with_the_wheel_forces_across_the_tran
         status[cells[0]] = cells[-1]
     assert status["CN.TB10621.SETTLE_DIFF_BAL"] == "not applicable to this study's track type"
     assert status["CN.TB10621.SETTLE_DIFF_SLAB"].startswith("static check (Section 1, Table")
-    # the extremes at each boundary: the stiffness step unloads the wheels far more than the plain track before it
+    # the extremes at each boundary and level, from results.json: the stiffness step unloads the wheels more than
+    # the baseline without it (the same irregular track with the stack the train comes from everywhere)
+    tr = res["transition"]
+    rows = tr["lines"][0]["boundaries"]
+    assert sorted({round(r["x_m"], 1) for r in rows}) == [0.0, 97.8]
+    assert sorted({r["pier_settlement_mm"] for r in rows}) == [0.0, 5.0, 15.0, 30.0]  # range ends, middle, design
+    for r in rows:
+        assert r["at"]["unloading_rate"] > r["baseline"]["unloading_rate"] > 0.0
+        assert r["at"]["max_force_kN"] > 65.0 > r["at"]["min_force_kN"]  # max P above, min P below the static 65 kN
+    assert tr["critical_embankment"] is None and tr["embankment"] is None
+    assert {n["rule_id"] for n in tr["not_evaluated"]} == {"CN.TB10621.TRANS_DIFF_SLAB", "CN.TB10621.TRANS_ANGLE_SLAB"}
     table = html[html.index('id="transition-extremes"') :]
     table = table[: table.index("</table>")]
-    rows = [re.findall(r"<td[^>]*>([^<]*)</td>", r) for r in table.split("<tr>")[2:]]
-    assert [r[0] for r in rows] == ["0.0", "97.8"]
-    for r in rows:
-        unloading, before = float(r[5]), float(r[8])
-        assert unloading > 0.05 and unloading > 3 * before
-        assert float(r[2]) > 65.0 > float(r[3])  # max P above, min P below the static 65 kN
+    assert len(table.split("<tr>")[2:]) == len(rows)
 
 
 def test_evaluation_zone_covers_the_section_boundaries(tmp_path):

@@ -29,9 +29,12 @@ BEAM_END = "beam-end"
 LINE_SURVEY = "line-survey"
 """A static check on the surveyed settlements of a line (``settlecheck monitor`` only; a study does not evaluate
 it)."""
+EMBANKMENT = "embankment"
+"""A static check of the embankment-abutment transition on the settled track bed next to the abutments
+(:mod:`settlecheck.rules.transition`; its own critical embankment settlement, outside the pier's)."""
 NO_MODEL = "none"
 """No model of this project evaluates the index (it needs a degree of freedom neither model has)."""
-EVALUATIONS = (RECORD, SETTLEMENT, BEAM_END, LINE_SURVEY, NO_MODEL)
+EVALUATIONS = (RECORD, SETTLEMENT, BEAM_END, LINE_SURVEY, EMBANKMENT, NO_MODEL)
 
 RULE_ARGUMENTS = ("location", "filter", "practice", "segments", "axle_load_limit", "deck")
 """The rule parameters an index function may take (:attr:`IndexEntry.arguments`); the rules layer binds each to
@@ -97,6 +100,9 @@ class IndexEntry:
         One of :data:`FIGURES`.
     beam_end : str
         For a ``beam-end`` check: ``"abutment"`` (the kink at an abutment) or ``"joint"`` (the sum at a joint).
+    transition : str
+        For an ``embankment`` check: ``"settlement"`` (the bed's settlement relative to the abutment) or
+        ``"angle"`` (the angle between the settled bed and the deck).
     unmodelled : str
         For ``evaluation = "none"``: what the index needs that neither model has.
     """
@@ -118,6 +124,7 @@ class IndexEntry:
     screening: str = ""
     figure: str = ""
     beam_end: str = ""
+    transition: str = ""
     unmodelled: str = ""
 
     def __post_init__(self):
@@ -323,6 +330,20 @@ CATALOGUE = Catalogue(
         IndexEntry("joint_angular_change", "angular change at a girder joint", "rad", LINE_SURVEY),
         IndexEntry("beam_end_rotation", "beam-end rotation at an abutment", "rad", BEAM_END, beam_end="abutment"),
         IndexEntry("beam_end_rotation_sum", "beam-end rotations summed at a joint", "rad", BEAM_END, beam_end="joint"),
+        IndexEntry(
+            "embankment_differential_settlement",
+            "differential settlement between embankment and abutment",
+            "m",
+            EMBANKMENT,
+            transition="settlement",
+        ),
+        IndexEntry(
+            "embankment_angular_change",
+            "angular change between the settled embankment and the deck",
+            "rad",
+            EMBANKMENT,
+            transition="angle",
+        ),
     )
 )
 """The shipped index catalogue."""

@@ -223,6 +223,65 @@ class TrackSectionSpec:
             raise InputError(file, f"{path}.to_m", f"value {self.to_x:g} must be greater than from_m ({self.from_x:g})")
 
 
+MAX_EMBANKMENT_SETTLEMENT_MM = 200.0
+"""Largest embankment settlement amplitude [mm] (as :data:`MAX_PROFILE_SETTLEMENT_MM`: a larger value is taken for
+a unit mistake)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class EmbankmentSpec:
+    """Settlement of the track bed on the embankment next to the abutments (docs/embankment.md).
+
+    A parametric shape rises from 0 at the abutment face to ``settlement_mm`` at ``length_m`` from it and stays
+    there; a measured CSV (``x_m,z_mm``, x on the line's chainage, z the settlement, positive down) gives the bed
+    off the bridge. The bed on the bridge is the deck: the abutment does not settle with the embankment.
+    """
+
+    shape: str = spec(
+        "shape",
+        choices=("linear", "cosine", "csv"),
+        doc="linear or cosine ramp from the abutment over length_m, or a measured CSV (path)",
+    )
+    side: str = spec(
+        "side", default="both", choices=("approach", "exit", "both"), doc="embankment(s) that settle (parametric)"
+    )
+    settlement: float | None = spec(
+        "settlement_mm",
+        unit=MM,
+        ge=0,
+        le=MAX_EMBANKMENT_SETTLEMENT_MM,
+        default=None,
+        doc="design settlement of the embankment far from the abutment (parametric shapes)",
+    )
+    length: float | None = spec(
+        "length_m", gt=0, le=500, default=None, doc="distance from the abutment face to the full settlement"
+    )
+    path: str | None = spec("path", default=None, doc="measured settlement CSV (x_m, z_mm), shape = 'csv'")
+    settlement_range: tuple[float, ...] = spec(
+        "settlement_range_mm",
+        unit=MM,
+        ge=0,
+        le=MAX_EMBANKMENT_SETTLEMENT_MM,
+        default=(0.0, 0.030),
+        doc="[min, max] of the embankment amplitude for the boundary table and the critical search",
+    )
+
+    def _check(self, file, path):
+        need = ("path",) if self.shape == "csv" else ("settlement", "length")
+        keys = {f.name: f.metadata["key"] for f in dataclasses.fields(self)}
+        for name in need:
+            if getattr(self, name) is None:
+                raise InputError(file, f"{path}.{keys[name]}", f"missing required key for shape '{self.shape}'")
+        for name in {"path", "settlement", "length"} - set(need):
+            if getattr(self, name) is not None:
+                raise InputError(file, f"{path}.{keys[name]}", f"not used with shape '{self.shape}'; remove it")
+        r = self.settlement_range
+        if len(r) != 2 or not r[1] > r[0]:
+            raise InputError(
+                file, f"{path}.settlement_range_mm", f"value {[v / MM for v in r]} must be [min, max] with max > min"
+            )
+
+
 @dataclass(frozen=True, kw_only=True)
 class TrackSpec:
     """Ballastless track on the bridge."""
@@ -248,6 +307,9 @@ class TrackSpec:
     defects: tuple[DefectSpec, ...] = spec("defects", default=())
     sections: tuple[TrackSectionSpec, ...] = spec(
         "section", default=(), doc="support stack along the line (none: the fastener spring everywhere)"
+    )
+    embankment: EmbankmentSpec | None = spec(
+        "embankment", default=None, doc="settlement of the track bed on the embankments next to the abutments"
     )
 
 

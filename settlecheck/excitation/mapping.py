@@ -282,3 +282,50 @@ def rail_deformation_fe_layered(
     u = np.zeros(n_dof)
     u[keep] = scipy.sparse.linalg.spsolve(mat[keep][:, keep].tocsc(), rhs[keep])
     return x_nodes, u[0:n_rail:2], [u[np.array(c, dtype=int)] for c in chains]
+
+
+def seat_domain(x_seats: np.ndarray) -> RailDomain:
+    """Rail domain whose rail seats are ``x_seats`` (equally spaced) [m]: the rail ends half a spacing beyond the
+    first and the last seat."""
+    x_seats = np.asarray(x_seats, dtype=float)
+    half = 0.5 * (x_seats[1] - x_seats[0])
+    return RailDomain(float(x_seats[0] - half), float(x_seats[-1] + half), x_seats)
+
+
+def rail_on_base(dom: RailDomain, z_b: np.ndarray, end_values: tuple[float, float], k_p, ei: float, x: np.ndarray):
+    """Static rail deformation [m] over support bases displaced by ``z_b`` [m] (one per rail seat of ``dom``).
+
+    The rail is pinned at its ends at ``end_values`` [m] (the bed displacement there: a settled embankment that
+    reaches the rail end carries the rail with it). A straight line between the end values bends nothing, so the
+    rail is that line plus the closed form of a rail pinned at zero over the bases less the line:
+    (K^-1 + A) F = Z_b - z_line (docs/embankment.md). Points of ``x`` outside the domain get the nearer end value.
+
+    Parameters
+    ----------
+    dom : RailDomain
+    z_b : ndarray, shape (n_seats,)
+        Base displacement under every rail seat [m], positive down.
+    end_values : (float, float)
+        Rail displacement at ``dom.x_left`` and ``dom.x_right`` [m].
+    k_p : float or ndarray
+        Static support stiffness, one or per rail seat [N/m].
+    ei : float
+        Rail bending stiffness [N m^2].
+    x : ndarray
+        Output points [m].
+    """
+
+    def line_of(xx):  # the rigid-body line between the end values
+        return np.interp(xx, [dom.x_left, dom.x_right], end_values)
+
+    forces = fastener_forces(dom, np.asarray(z_b, dtype=float) - line_of(dom.x_fasteners), k_p, ei)
+    x = np.asarray(x, dtype=float)
+    out = line_of(x)
+    inside = (x >= dom.x_left) & (x <= dom.x_right)
+    xs = dom.x_fasteners - dom.x_left
+    xi = x[inside] - dom.x_left
+    res = np.empty_like(xi)
+    for s in range(0, len(xi), 4096):
+        res[s : s + 4096] = influence(xi[s : s + 4096], xs, dom.length, ei) @ forces
+    out[inside] += res
+    return out

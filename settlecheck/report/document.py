@@ -15,6 +15,7 @@ import numpy as np
 
 from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
+from settlecheck.report.transition import transition_section
 from settlecheck.study import timestamp
 from settlecheck.units import to_mm
 
@@ -271,42 +272,6 @@ def _history(num, study, res: dict, governing_case, governing_result) -> dict | 
     return history
 
 
-TRANSITION_WINDOW_M = 10.0
-"""Half width [m] of the stretch around a track-section boundary over which the report takes the wheel-force
-extremes (the stretch of the stiffness-step convergence test)."""
-
-
-def _transition(num, study) -> dict | None:
-    """The numbered figure of the wheel forces across the track sections (None without sections)."""
-    h = sections.transition_run(study)
-    if h is None:
-        return None
-    where = ", ".join(f"{x:.1f} m ({b} to {a})" for x, b, a in h["boundaries"])
-    caption = (
-        f"Wheel-rail forces of the first car across the track-section boundaries ({where}): {h['train']}, "
-        f"{h['speed_kmh']:g} km/h, line {h['line']}, smooth track, settlement {h['settlement_mm']:.4g} mm. "
-        "Shaded: evaluation zone; red dashed: section boundary (stiffness step); thin verticals: supports."
-    )
-    figure = num.figure("transition", caption, figures.transition_wheel_forces(h), "history")
-    rows = sections.boundary_extremes(h, TRANSITION_WINDOW_M)
-    table = num.table(
-        "transition_extremes",
-        f"Wheel-rail force extremes of the run of {figure['label']} at each track-section boundary: over the "
-        f"first car's wheels within ±{TRANSITION_WINDOW_M:g} m of the boundary, and for comparison over "
-        f"{TRANSITION_WINDOW_M:g}–{2 * TRANSITION_WINDOW_M:g} m before it (the plain section the train comes from). "
-        "The run and this table are the report's own (not in results.json).",
-        "history",
-    )
-    return {
-        "figure": figure,
-        "table": table,
-        "rows": rows,
-        "boundaries": h["boundaries"],
-        "zone": h["zone"],
-        "p0_kN": h["p0_kN"],
-    }
-
-
 def build_document(study, ctx: dict, governing_case=None, governing_result=None, exc: dict | None = None) -> dict:
     """Cover, sections, numbered figures and tables and the model sections, to merge into the context.
 
@@ -405,7 +370,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
     sens = sensitivity.build(res, num, top, study.characteristic_k)
     index_figs = _index_figures(num, res)
     history = _history(num, study, res, governing_case, governing_result)
-    transition = _transition(num, study)
+    transition = transition_section(num, study)
     num.table("provenance", "Data sets and their provenance.", "inputs")
     num.table("numerics", "Numerical settings.", "numerics")
     if res["verification"]:

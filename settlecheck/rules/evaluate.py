@@ -13,7 +13,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from settlecheck.analysis.beam_end import JointKinks, Span, joint_kinks
-from settlecheck.analysis.catalogue import BEAM_END, CATALOGUE, LINE_SURVEY, NO_MODEL, SETTLEMENT, IndexEntry
+from settlecheck.analysis.catalogue import (
+    BEAM_END,
+    CATALOGUE,
+    EMBANKMENT,
+    LINE_SURVEY,
+    NO_MODEL,
+    SETTLEMENT,
+    IndexEntry,
+)
 from settlecheck.config.verification import VerificationRecord
 from settlecheck.rules.model import UNIT_TO_SI, Rule
 from settlecheck.rules.registry import RuleRegistry
@@ -80,12 +88,16 @@ class ActiveRule:
 
     @property
     def kind(self) -> str:
-        """ "dynamic", "static", "not-evaluated" or "classification" (a grade the project does not require)."""
+        """ "dynamic", "static", "transition" (the embankment-abutment checks of :mod:`settlecheck.rules.transition`,
+        outside the pier's admissible settlement), "not-evaluated" or "classification" (a grade the project does not
+        require)."""
         e = self.index_entry
         if not self.required:
             return "classification"
         if e is None:  # a plugin's own index: evaluated on the time history
             return "dynamic"
+        if e.evaluation == EMBANKMENT:
+            return "transition"
         if e.static:
             return "static"
         if self.spatial and e.lateral:

@@ -19,6 +19,7 @@ from settlecheck.analysis import indices as ix
 from settlecheck.analysis.catalogue import (
     BEAM_END,
     CATALOGUE,
+    EMBANKMENT,
     LINE_SURVEY,
     SETTLEMENT,
     Catalogue,
@@ -42,6 +43,9 @@ STATIC_ROTATION = CATALOGUE.keys(lambda e: e.evaluation == BEAM_END)
 """Static beam-end rotation checks of the shipped catalogue (:mod:`settlecheck.analysis.beam_end`)."""
 SPATIAL_INDICES = CATALOGUE.keys(lambda e: e.lateral)
 """Indices of :data:`NEEDS_SPATIAL` that the spatial model (``[analysis] model = "spatial"``) evaluates."""
+TRANSITION_STATIC = CATALOGUE.keys(lambda e: e.evaluation == EMBANKMENT)
+"""Static checks of the embankment-abutment transition of the shipped catalogue, evaluated on the settled track bed
+next to the abutments (:mod:`settlecheck.rules.transition`)."""
 
 
 def rule_filter(rule: Rule, ctx) -> ix.FilterSpec:
@@ -184,7 +188,7 @@ class RuleRegistry:
 
 def _check_practice(rule: Rule, entry: IndexEntry | None, file: str, key: str, builtin: bool) -> None:
     """Refuse a practice the built-in index does not implement (a plugin's own index receives the rule)."""
-    if not builtin or (entry is not None and entry.evaluation == SETTLEMENT):
+    if not builtin or (entry is not None and entry.evaluation in (SETTLEMENT, EMBANKMENT)):
         return
     e = rule.evaluation
     samplings = entry.samplings if entry is not None else ()

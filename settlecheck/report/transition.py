@@ -1,0 +1,88 @@
+"""The report's transition part: the study's runs across the track-section boundaries, the boundary table against
+the baseline without the step, the static transition rules and the critical embankment settlement
+(docs/embankment.md). Formats :class:`settlecheck.rules.transition.TransitionResult`; computes nothing."""
+
+from __future__ import annotations
+
+from settlecheck.analysis.transition import LEVELS, WINDOW
+from settlecheck.report import figures
+from settlecheck.units import to_kmh, to_mm
+
+
+def trace_figure_data(lt) -> dict:
+    """The input of :func:`settlecheck.report.figures.transition_wheel_forces` from a
+    :class:`settlecheck.analysis.transition.LineTransition` ([m], [kN])."""
+    tr = lt.trace
+    bounds = list(dict.fromkeys((r.boundary.x, r.boundary.from_stack, r.boundary.to_stack) for r in lt.rows))
+    return {
+        "x_wheel": {f"wheel {w + 1}": x for w, x in enumerate(tr.x)},
+        "wheel_kN": {f"wheel {w + 1}": f / 1e3 for w, f in enumerate(tr.force)},
+        "p0_kN": tr.p0 / 1e3,
+        "zone": lt.zone,
+        "boundaries": bounds,
+        "supports_x": list(lt.supports_x),
+    }
+
+
+def _row(r) -> dict:
+    """One row of the boundary table (display units)."""
+    b = r.boundary
+    out = {
+        "x_m": b.x,
+        "from_stack": b.from_stack,
+        "to_stack": b.to_stack,
+        "k_from": b.from_stiffness / 1e6,
+        "k_to": b.to_stiffness / 1e6,
+        "pier_mm": to_mm(r.pier),
+        "embankment_mm": to_mm(r.embankment),
+    }
+    for key, ex in r.extremes().items():
+        out[key] = None if ex is None else ex.to_json()
+    return out
+
+
+def transition_section(num, study) -> dict | None:
+    """Figures, tables and text data of the transition part of the history section (None without sections)."""
+    tr = getattr(study, "transition", None)
+    if tr is None or not tr.lines:
+        return None
+    lt = tr.lines[0]
+    h = trace_figure_data(lt)
+    emb = tr.embankment
+    design = study.design_check.design_settlement or 0.0
+    state = f"pier settlement {to_mm(design):.4g} mm" + (
+        f", embankment {emb['design_settlement_mm']:.3g} mm ({emb['shape']})" if emb else ""
+    )
+    where = ", ".join(f"{x:.1f} m ({b} to {a})" for x, b, a in h["boundaries"])
+    caption = (
+        f"Wheel-rail forces of the first car across the track-section boundaries ({where}): {lt.train}, "
+        f"{to_kmh(lt.speed):g} km/h, line {lt.line}, design state ({state}), {lt.trace.label.split(', ')[-1]}. "
+        "Shaded: evaluation zone; red dashed: section boundary (stiffness step); thin verticals: supports."
+    )
+    figure = num.figure("transition", caption, figures.transition_wheel_forces(h), "history")
+    table = num.table(
+        "transition_extremes",
+        f"Extremes of the first car at each track-section boundary (within ±{WINDOW:g} m) at {LEVELS} or more "
+        "settlement levels: with the stiffness step, over the plain stretch "
+        f"{WINDOW:g}–{2 * WINDOW:g} m before it, and on the baseline without the step (the stack the train comes "
+        "from at every rail seat, the same excitation); worst over the study's realizations. From results.json "
+        "transition.",
+        "history",
+    )
+    static = num.table(
+        "transition_static",
+        "Static transition rules at the design state and the critical embankment settlement of each "
+        "(the pier pattern at its design settlement).",
+        "history",
+    )
+    return {
+        "figure": figure,
+        "table": table,
+        "static_table": static,
+        "rows": [_row(r) for t in tr.lines for r in t.rows],
+        "lines": [t.to_json(with_trace=False) for t in tr.lines],
+        "boundaries": h["boundaries"],
+        "zone": lt.zone,
+        "p0_kN": h["p0_kN"],
+        "result": tr.to_json(),
+    }

@@ -1,0 +1,308 @@
+"""The embankment-abutment transition: its static rules on the settled track bed, the boundary table and the
+critical embankment settlement (docs/embankment.md).
+
+The static indices are linear in the embankment amplitude e and the pier pattern's settlement d: the differential
+settlement = max_i |e u_i - d a| over the bed samples (u the unit bed settlement, a the abutment's unit
+settlement), the angular change = max_i |e u'_i - d theta| (u' the bed slope dw/dx, theta the abutment girder's
+tilt per unit d). Each is the largest of |e g_i - c_i|, convex in e, so the
+largest e at which it stays within a limit L is closed form: min_i (c_i + L) / g_i over g_i > 0 and
+(c_i - L) / g_i over g_i < 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from settlecheck.analysis import sweep
+from settlecheck.analysis.cache import task_key
+from settlecheck.analysis.execution import Task, run_tasks
+from settlecheck.analysis.transition import LineTransition, bed_of, line_boundaries, line_transition
+from settlecheck.excitation.embankment import BedSamples, bed_samples
+from settlecheck.rules.evaluate import ActiveRule, outcome
+from settlecheck.units import to_kmh, to_mm
+
+
+@dataclass(frozen=True)
+class Terms:
+    """One index as max_i |e g_i - d c_i| over the bed samples of one embankment.
+
+    Attributes
+    ----------
+    side : str
+        ``approach`` or ``exit``.
+    g : ndarray
+        Per unit embankment amplitude [-] (settlement) or [1/m] (slope).
+    c : float
+        Per unit pier-pattern settlement at that abutment [-] or [1/m].
+    """
+
+    side: str
+    g: np.ndarray
+    c: float
+
+
+def abutment_terms(support_x: np.ndarray, shape: np.ndarray, side: str) -> tuple[float, float]:
+    """(unit settlement a [-], unit deck tilt theta [1/m]) of the abutment on ``side`` from the pier pattern
+    ``shape`` (one value per support at ``support_x`` [m]); theta = dw/dx of the abutment girder, w down."""
+    sx, s = np.asarray(support_x, dtype=float), np.asarray(shape, dtype=float)
+    if side == "approach":
+        return float(s[0]), float((s[1] - s[0]) / (sx[1] - sx[0]))
+    return float(s[-1]), float((s[-1] - s[-2]) / (sx[-1] - sx[-2]))
+
+
+def index_terms(transition: str, samples: list[BedSamples], support_x, shape) -> list[Terms]:
+    """The :class:`Terms` of an index for every settling embankment; ``transition`` is its catalogue entry's
+    :attr:`~settlecheck.analysis.catalogue.IndexEntry.transition` (``settlement`` or ``angle``)."""
+    out = []
+    for smp in samples:
+        a, theta = abutment_terms(support_x, shape, smp.side)
+        if transition == "settlement":
+            out.append(Terms(smp.side, smp.u, a))
+        else:
+            out.append(Terms(smp.side, smp.slope, theta))
+    return out
+
+
+def index_value(terms: list[Terms], e: float, d: float) -> float:
+    """max over the embankments and samples of |e g_i - d c| [m or rad]."""
+    return max((float(np.max(np.abs(e * t.g - d * t.c), initial=0.0)) for t in terms), default=0.0)
+
+
+def critical_amplitude(terms: list[Terms], d: float, limit: float) -> float | None:
+    """Largest e >= 0 with :func:`index_value` <= ``limit`` at pier settlement ``d`` [m]: 0 when it fails at e = 0,
+    None when e does not move the index (module docstring)."""
+    if index_value(terms, 0.0, d) > limit:
+        return 0.0
+    ups = []
+    for t in terms:
+        c = d * t.c
+        pos, neg = t.g > 0, t.g < 0
+        ups += list((c + limit) / t.g[pos]) + list((c - limit) / t.g[neg])
+    ups = [u for u in ups if u >= 0.0]
+    return min(ups) if ups else None
+
+
+@dataclass(frozen=True)
+class TransitionCheck:
+    """A static transition rule on one line.
+
+    Attributes
+    ----------
+    line, rule_id, title, unit : str
+    limit : float
+        [SI].
+    value : float
+        Index at the design state (design pier settlement, design embankment amplitude) [SI].
+    status : str
+        ``pass`` / ``fail``.
+    utilisation : float
+        value / limit [-].
+    critical_embankment : float or None
+        Largest embankment amplitude with the rule passing, the pier at its design settlement [m].
+    """
+
+    line: str
+    rule_id: str
+    title: str
+    unit: str
+    limit: float
+    value: float
+    status: str
+    utilisation: float
+    critical_embankment: float | None
+
+    def to_json(self, ar: ActiveRule) -> dict:
+        """Display form (the rule's unit)."""
+        return {
+            "girder": self.line,
+            "rule_id": self.rule_id,
+            "title": self.title,
+            "unit": self.unit,
+            "limit": ar.to_unit(self.limit),
+            "value": ar.to_unit(self.value),
+            "status": self.status,
+            "utilisation": self.utilisation,
+            "critical_embankment_settlement_mm": None
+            if self.critical_embankment is None
+            else to_mm(self.critical_embankment),
+        }
+
+
+def static_transition_checks(rp, ctx, active: list[ActiveRule]) -> list[TransitionCheck]:
+    """The static transition rules on every line at the design state, with their critical embankment amplitudes
+    (empty without ``[track.embankment]``)."""
+    out = []
+    d = rp.project.project.design_settlement or 0.0
+    for name, lc in ctx.lines.items():
+        bed = bed_of(lc)
+        if bed is None:
+            continue
+        samples = bed_samples(bed, lc.geom.end)
+        for a in active:
+            if a.kind != "transition" or not a.rule.applies_to(1.0, rp.project.track.track_type):
+                continue
+            terms = index_terms(a.index_entry.transition, samples, lc.geom.support_x, lc.settlement_shape)
+            value = index_value(terms, bed.design, d)
+            o = outcome(a, value, f"line {name}")
+            e_crit = critical_amplitude(terms, d, a.limit_si)
+            out.append(
+                TransitionCheck(
+                    name, a.id, a.rule.title, a.rule.unit, a.limit_si, value, o.status, o.utilisation, e_crit
+                )
+            )
+    return out
+
+
+@dataclass(frozen=True)
+class CriticalEmbankment:
+    """The critical embankment settlement: the largest amplitude of the embankment shape at which every rule
+    passes, with the pier pattern at its design settlement.
+
+    Attributes
+    ----------
+    settlement : float or None
+        [m]; None when no rule reaches its limit within the search range (dynamic) and no static rule bounds it.
+    rule_id, kind, line : str or None
+        The governing rule, ``static`` or ``dynamic``, and its line.
+    case : str or None
+        The dynamic case (train, speed) when a dynamic rule governs.
+    """
+
+    settlement: float | None
+    rule_id: str | None
+    kind: str | None
+    line: str | None
+    case: str | None
+
+    def to_json(self) -> dict:
+        """Display form."""
+        return {
+            "settlement_mm": None if self.settlement is None else to_mm(self.settlement),
+            "rule_id": self.rule_id,
+            "kind": self.kind,
+            "girder": self.line,
+            "case": self.case,
+        }
+
+
+def critical_embankment(static: list[TransitionCheck], lines: list[LineTransition]) -> CriticalEmbankment | None:
+    """The smallest of the static critical amplitudes and the dynamic ones (the largest passing amplitude of each
+    bracket); None without an embankment."""
+    if not lines or all(t.critical is None for t in lines):
+        return None
+    cands = [
+        (s.critical_embankment, s.rule_id, "static", s.line, None) for s in static if s.critical_embankment is not None
+    ]
+    for t in lines:
+        c = t.critical
+        if c is None or c.status == "not-reached":
+            continue
+        e = 0.0 if c.status == "fails-at-range-min" else c.passing
+        cands.append((e, c.rule_id, "dynamic", t.line, f"{t.train}, {to_kmh(t.speed):.0f} km/h"))
+    if not cands:
+        return CriticalEmbankment(None, None, None, None, None)
+    return CriticalEmbankment(*min(cands, key=lambda c: c[0]))
+
+
+@dataclass(frozen=True)
+class TransitionResult:
+    """The transition study (results.json ``transition``).
+
+    Attributes
+    ----------
+    lines : tuple of LineTransition
+        Per (train at its highest speed, line) with track sections.
+    static : tuple of TransitionCheck
+        The static transition rules at the design state.
+    critical : CriticalEmbankment or None
+    embankment : dict or None
+        The embankment input in display form (shape, sides, design amplitude [mm], length [m]).
+    not_evaluated : tuple of (str, str)
+        Transition rules not evaluated and why.
+    rules : dict
+        Rule id -> ActiveRule of the transition rules (not serialised).
+    """
+
+    lines: tuple
+    static: tuple
+    critical: CriticalEmbankment | None
+    embankment: dict | None
+    not_evaluated: tuple
+    rules: dict
+
+    @property
+    def passed(self) -> bool:
+        """Every static transition rule passes at the design state, and no dynamic rule fails at the embankment's
+        design amplitude (the critical amplitude is at least the design amplitude)."""
+        return not any(s.status == "fail" for s in self.static) and not any(t.design_failing for t in self.lines)
+
+    def to_json(self) -> dict:
+        """Display form (no traces)."""
+        return {
+            "embankment": self.embankment,
+            "lines": [t.to_json(with_trace=False) for t in self.lines],
+            "static_checks": [s.to_json(self.rules[s.rule_id]) for s in self.static],
+            "critical_embankment": None if self.critical is None else self.critical.to_json(),
+            "not_evaluated": [{"rule_id": r, "reason": why} for r, why in self.not_evaluated],
+            "passed": self.passed,
+        }
+
+
+def _line_task(rp, train: str, speed: float, line: str, criteria) -> dict:
+    """:func:`settlecheck.analysis.transition.line_transition` in the JSON form the cache stores."""
+    ctx = sweep.context_for(rp)
+    return line_transition(ctx, train, speed, line, criteria, sweep.realizations(rp)).to_json()
+
+
+def transition_study(rp, ctx, active, criteria: dict, cache, jobs, scheduler, progress) -> TransitionResult | None:
+    """The transition study of a project with track sections (None without): every train at its highest speed
+    on every line, cached with the study (one task per pair)."""
+    if not rp.project.track.sections or rp.project.analysis.model != "vertical":
+        return None
+    tasks = []
+    for t in rp.trains:
+        v = max(t.spec.speed_list)
+        for ln in rp.lines:
+            name = ln.spec.name
+            if not line_boundaries(ctx.lines[name]):
+                continue
+            crit = [c for c in criteria[name] if c.companion_of is None and c.applies(v, rp.project.track.track_type)]
+            key = task_key(
+                {"kind": "transition", "project": rp.input_sha256, "train": t.spec.name, "line": name, "speed": v}
+                | {"criteria": [[c.id, c.limit_si] for c in crit]}
+            )
+            tasks.append(
+                Task(
+                    key,
+                    f"transition {t.spec.name} {to_kmh(v):.0f} km/h {name}",
+                    _line_task,
+                    (rp, t.spec.name, v, name, crit),
+                )
+            )
+    done = run_tasks(tasks, cache, jobs, scheduler, progress, stats={})
+    lines = [LineTransition.from_json(done[task.key]) for task in tasks]
+    static = static_transition_checks(rp, ctx, active)
+    rules = {a.id: a for a in active if a.kind == "transition"}
+    emb = rp.project.track.embankment
+    missing = () if emb is not None else tuple((r, "no [track.embankment] settlement in the project") for r in rules)
+    return TransitionResult(
+        tuple(lines), tuple(static), critical_embankment(static, lines), embankment_json(rp, ctx), missing, rules
+    )
+
+
+def embankment_json(rp, ctx) -> dict | None:
+    """The embankment input in display form (None without one)."""
+    emb = rp.project.track.embankment
+    if emb is None:
+        return None
+    bed = bed_of(next(iter(ctx.lines.values())))
+    return {
+        "shape": emb.shape,
+        "sides": list(bed.sides),
+        "design_settlement_mm": to_mm(bed.design),
+        "length_m": emb.length,
+        "path": emb.path,
+        "settlement_range_mm": [to_mm(v) for v in emb.settlement_range],
+    }
