@@ -219,6 +219,40 @@ def test_joint_angle_is_a_monitoring_check_not_a_study_rule():
     assert o.value == pytest.approx(2 * 20.0 / 32.7) and o.status == "fail" and ar.rule.normative is False
 
 
+@covers("CN.TB10621.TRANS_DIFF_SLAB", "CN.TB10621.TRANS_ANGLE_SLAB")
+def test_transition_rules_on_a_known_ramp_by_hand():
+    """A linear ramp of the approach embankment, e = 4 mm over L = 10 m, with the first pier of three 32.6 m
+    girders settled by d = 2 mm: the embankment settles 4 mm relative to the abutment; its bed slopes by
+    dw/dx = -e/L = -0.4 permille, the abutment girder by +d/span (the support spacing), so the angle between them is
+    e/L + d/span. The critical amplitudes: 5 mm, and (1 permille - d/span) L."""
+    from settlecheck.config import library
+    from settlecheck.excitation.embankment import BedShape, bed_samples
+    from settlecheck.model.geometry import line_geometry, unit_settlement
+    from settlecheck.rules.transition import critical_amplitude, index_terms, index_value
+
+    girders = [library.load("girders", "pc_box_32m")] * 3
+    geom = line_geometry(girders, 0.1)
+    shape = unit_settlement(3, 1)
+    samples = bed_samples(BedShape("linear", ("approach",), 4e-3, 10.0), geom.end)
+    span = geom.support_x[1] - geom.support_x[0]
+    e, d = 4e-3, 2e-3
+    diff = rule("tb10621-2014", "CN.TB10621.TRANS_DIFF_SLAB")
+    angle = rule("tb10621-2014", "CN.TB10621.TRANS_ANGLE_SLAB")
+    t_diff = index_terms(diff.rule.index, samples, geom.support_x, shape)
+    t_angle = index_terms(angle.rule.index, samples, geom.support_x, shape)
+    assert index_value(t_diff, e, d) == pytest.approx(4e-3)
+    assert index_value(t_angle, e, d) == pytest.approx(e / 10.0 + d / span)
+    assert outcome(angle, index_value(t_angle, e, d), "static").value == pytest.approx(1e3 * (e / 10.0 + d / span))
+    assert critical_amplitude(t_diff, d, diff.limit_si) == pytest.approx(5e-3)
+    assert critical_amplitude(t_angle, d, angle.limit_si) == pytest.approx((1e-3 - d / span) * 10.0)
+    # a pier settlement whose tilt alone exceeds the angle limit fails at e = 0; a heave of the first pier tilts
+    # the girder the other way, and the bed's slope then first cancels it
+    assert critical_amplitude(t_angle, 40e-3, angle.limit_si) == 0.0
+    assert critical_amplitude(t_angle, -5e-3, angle.limit_si) == pytest.approx((1e-3 + 5e-3 / span) * 10.0)
+    assert diff.rule.evidence == angle.rule.evidence == "R" and "recalled" in angle.rule.source
+    assert "verify in the TB 10621 chapter on subgrade-bridge transitions" in diff.rule.clause
+
+
 # ---- GB/T 5599-2019 -------------------------------------------------------------------------------------------
 @covers("CN.GB5599_2019.DPP")
 def test_gb_unloading_not_evaluated_above_160_kmh():

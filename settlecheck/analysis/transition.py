@@ -17,10 +17,9 @@ import numpy as np
 from settlecheck.analysis.cases import evaluation_zone, numerics_of, structure_of, track_of
 from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import SimulationResult, run_lanes
-from settlecheck.config.sections import stack_index, stacks_of
+from settlecheck.config.sections import series_stiffness_at, stack_index, stacks_of
 from settlecheck.excitation import embankment, mapping
 from settlecheck.model.coupled import support_stacks
-from settlecheck.model.geometry import girder_displacement
 from settlecheck.units import to_kmh, to_mm
 
 WINDOW = 10.0
@@ -97,8 +96,13 @@ def bed_of(lc: LineContext) -> embankment.BedShape | None:
 
 
 def unit_deformations(lc: LineContext, uniform_stack: str | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Static rail deformation on the profile grid per unit pier pattern and per unit embankment amplitude [m/m],
-    with the support stiffness of :func:`seat_stiffness`."""
+    """Static rail deformation on the profile grid per unit pier pattern and per unit embankment amplitude [m/m].
+
+    The pier pattern is mapped as the study maps it (:attr:`LineContext.unit_rail_deformation`: the same rail
+    domain on rigid ground), the embankment bed on a rail over the whole fastener grid pinned at the bed's
+    settlement at its ends (:func:`settlecheck.excitation.mapping.rail_on_base`); ``uniform_stack`` maps both with
+    that stack's stiffness at every seat (the baseline).
+    """
     key = ("unit", uniform_stack)
     if key in lc._cache:
         return lc._cache[key]
@@ -106,8 +110,13 @@ def unit_deformations(lc: LineContext, uniform_stack: str | None = None) -> tupl
     k_seats = seat_stiffness(lc, uniform_stack)
     ei = lc.rp.rail.bending_stiffness
     dom = mapping.seat_domain(fx)
-    z_pier = girder_displacement(lc.geom, lc.settlement_shape, fx)
-    pier = mapping.rail_on_base(dom, z_pier, (0.0, 0.0), k_seats, ei, lc.profile_x)
+    # the pier pattern as the study maps it (its rail domain on rigid ground); the baseline with one stack's
+    # stiffness at every seat of that domain
+    sdom = lc.rail_domain
+    k_study = series_stiffness_at(lc.rp, lc.geom, sdom.x_fasteners)
+    if uniform_stack is not None:
+        k_study = np.full(sdom.x_fasteners.shape, k_seats[0])
+    pier = mapping.rail_deformation_closed_form(sdom, lc.geom, lc.settlement_shape, k_study, ei, lc.profile_x)
     bed = bed_of(lc)
     if bed is None:
         emb = np.zeros_like(pier)

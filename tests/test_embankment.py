@@ -1,0 +1,188 @@
+"""The embankment at the abutment (docs/embankment.md): the rail over a settled bed against the closed form of a
+beam on an elastic foundation with a step of the foundation, the bed shapes, graded transition sections, the input
+errors, and a zero embankment settlement equal to the study's own transition run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import tomli_w
+from click.testing import CliRunner
+
+from settlecheck.analysis import transition
+from settlecheck.analysis.cases import Case, run_case
+from settlecheck.analysis.context import build_context
+from settlecheck.cli import main
+from settlecheck.config import project
+from settlecheck.errors import InputError
+from settlecheck.excitation import embankment, mapping
+from tests.conftest import SAMPLES
+
+EI = 6.6e6
+"""Bending stiffness of a rail of the order of CHN60 [N m^2] (any value: the closed form takes it)."""
+
+
+def boef_step(x, e, k1, k2, ei):
+    """Infinite beam on a Winkler foundation k1 (x < 0, its base settled by e) and k2 (x > 0, base fixed)
+    [N/m^2]: w = e + exp(b1 x)(A cos b1 x + B sin b1 x) for x < 0, exp(-b2 x)(C cos b2 x + D sin b2 x) for
+    x > 0, b = (k / 4EI)^(1/4); A..D from the continuity of w, w', w'', w''' at x = 0 [m]."""
+    b1, b2 = (k1 / (4 * ei)) ** 0.25, (k2 / (4 * ei)) ** 0.25
+    left = np.array([[1, 0], [b1, b1], [0, 2 * b1**2], [-2 * b1**3, 2 * b1**3]])
+    right = np.array([[1, 0], [-b2, b2], [0, -2 * b2**2], [2 * b2**3, 2 * b2**3]])
+    a, b, c, d = np.linalg.solve(np.hstack([left, -right]), [-e, 0.0, 0.0, 0.0])
+    return np.where(
+        x < 0,
+        e + np.exp(b1 * x) * (a * np.cos(b1 * x) + b * np.sin(b1 * x)),
+        np.exp(-b2 * x) * (c * np.cos(b2 * x) + d * np.sin(b2 * x)),
+    )
+
+
+def test_rail_over_a_settled_bed_with_a_foundation_step_matches_the_beam_on_elastic_foundation():
+    """Seats 0.1 m apart (the discrete supports then act as the continuous foundation); the embankment's stack
+    (28.1 MN/m per 0.6 m seat) before the abutment, the deck's (42.2 MN/m) after it."""
+    lf, e = 0.1, 5e-3
+    k1, k2 = 28.13e6 / 0.6, 42.16e6 / 0.6
+    x = (np.arange(-600, 600) + 0.5) * lf
+    k = np.where(x < 0, k1 * lf, k2 * lf)
+    z_b = np.where(x < 0, e, 0.0)
+    dom = mapping.seat_domain(x)
+    xo = np.linspace(-10.0, 10.0, 201)
+    w = mapping.rail_on_base(dom, z_b, (e, 0.0), k, EI, xo)
+    assert np.max(np.abs(w - boef_step(xo, e, k1, k2, EI))) < 5e-4 * e
+    # static equilibrium: no external load, so the seat forces sum to zero (the pinned ends carry nothing)
+    forces = mapping.fastener_forces(dom, z_b - np.interp(x, [dom.x_left, dom.x_right], [e, 0.0]), k, EI)
+    assert abs(forces.sum()) < 1e-9 * np.abs(forces).max()
+    # far from the step the rail lies on its bed
+    assert mapping.rail_on_base(dom, z_b, (e, 0.0), k, EI, np.array([-50.0, 50.0])) == pytest.approx([e, 0.0], abs=1e-9)
+
+
+def test_without_a_step_the_rail_on_a_uniformly_settled_bed_moves_rigidly():
+    x = (np.arange(-300, 300) + 0.5) * 0.6
+    dom = mapping.seat_domain(x)
+    w = mapping.rail_on_base(dom, np.full(x.shape, 7e-3), (7e-3, 7e-3), 28e6, EI, np.linspace(-100, 100, 51))
+    assert w == pytest.approx(7e-3, abs=1e-12)
+
+
+def test_parametric_bed_shapes_and_their_slopes():
+    shape = embankment.BedShape("cosine", ("approach", "exit"), 4e-3, 20.0)
+    end = 98.0
+    u = embankment.bed_settlement(shape, np.array([-40.0, -20.0, -10.0, 0.0, 50.0, end, end + 10.0, end + 30.0]), end)
+    assert u == pytest.approx([1.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.5, 1.0])
+    for smp in embankment.bed_samples(shape, end):
+        assert np.max(np.abs(smp.slope)) == pytest.approx(np.pi / (2 * 20.0), rel=1e-12)  # at r = L/2
+        # the slope is dw/dx: the bed falls away from the abutment on both sides
+        assert np.sign(smp.slope[np.argmax(np.abs(smp.slope))]) == (-1 if smp.side == "approach" else 1)
+    lin = embankment.BedShape("linear", ("exit",), 4e-3, 8.0)
+    assert [s.side for s in embankment.bed_samples(lin, end)] == ["exit"]
+    assert embankment.bed_settlement(lin, np.array([-5.0, end + 2.0]), end) == pytest.approx([0.0, 0.25])
+
+
+def test_measured_bed_profile(tmp_path):
+    csv = tmp_path / "bed.csv"
+    csv.write_text("x_m,z_mm\n-30,6\n-10,4\n-2,1\n0,0\n")
+    spec = project.EmbankmentSpec(shape="csv", path="bed.csv")
+    shape = embankment.bed_shape(spec, tmp_path, 98.0)
+    assert shape.design == pytest.approx(6e-3)
+    assert embankment.bed_settlement(shape, np.array([-40.0, -20.0, 10.0]), 98.0) == pytest.approx([1.0, 5 / 6, 0.0])
+    (smp,) = embankment.bed_samples(shape, 98.0)
+    assert smp.slope * 6e-3 == pytest.approx([-2e-3 / 20, -3e-3 / 8])  # chord slopes dw/dx
+    csv.write_text("x_m,z_mm\n10,3\n20,4\n")
+    with pytest.raises(InputError, match="no settlement off the bridge") as err:
+        embankment.bed_shape(spec, tmp_path, 98.0)
+    assert err.value.file.endswith("bed.csv")
+
+
+def _with_embankment(text: str, table: str) -> str:
+    return text.replace("[track.irregularity]", table + "\n[track.irregularity]")
+
+
+@pytest.mark.parametrize(
+    "table, key, message",
+    [
+        ('[track.embankment]\nshape = "linear"\nsettlement_mm = 3.0\n', "track.embankment.length_m", "missing"),
+        ('[track.embankment]\nshape = "cosine"\nlength_m = 0\nsettlement_mm = 3.0\n', "track.embankment.length_m", "0"),
+        (
+            '[track.embankment]\nshape = "csv"\npath = "x.csv"\nlength_m = 5.0\n',
+            "track.embankment.length_m",
+            "not used",
+        ),
+        ('[track.embankment]\nshape = "ramp"\n', "track.embankment.shape", "ramp"),
+    ],
+)
+def test_bad_embankment_input_names_the_key_and_exits_2(tmp_path, table, key, message):
+    p = tmp_path / "p.toml"
+    p.write_text(_with_embankment((SAMPLES / "transition.toml").read_text(), table))
+    r = CliRunner().invoke(main, ["validate", str(p)])
+    assert r.exit_code == 2, r.output
+    assert key in r.output and message in r.output and "Traceback" not in r.output
+
+
+def graded_project(tmp_path):
+    """The transition sample with a graded approach: a stiffer stack over the 10 m before the abutment (a test
+    stack: the embankment's layers with its subgrade twice as stiff, not a data set of the library)."""
+    stack = {
+        "id": "graded_test",
+        "name": "test stack between the embankment and the deck",
+        "context": "test",
+        "spacing_m": 0.6,
+        "provenance": {"source": "test: ballasted_embankment_zhai2004 with the subgrade doubled", "date": "2026"}
+        | {"evidence": "computed"},
+        "layer": [
+            {"name": "pad", "stiffness_MN_per_m": 65, "damping_kNs_per_m": 75, "mass_below_kg": 125.5},
+            {"name": "ballast", "stiffness_MN_per_m": 137.75, "damping_kNs_per_m": 58.8, "mass_below_kg": 531.4},
+            {"name": "subgrade", "stiffness_MN_per_m": 155.0, "damping_kNs_per_m": 31.15},
+        ],
+    }
+    (tmp_path / "graded.toml").write_text(tomli_w.dumps(stack))
+    text = (SAMPLES / "transition.toml").read_text()
+    approach = '[[track.section]]\nregion = "approach"\nstack = "ballasted_embankment_zhai2004"\n'
+    assert approach in text
+    graded = (
+        '[[track.section]]\nto_m = -10.0\nstack = "ballasted_embankment_zhai2004"\n\n'
+        '[[track.section]]\nfrom_m = -10.0\nto_m = 0.0\nstack = "graded.toml"\n'
+    )
+    text = text.replace(approach, graded)
+    p = tmp_path / "graded_project.toml"
+    p.write_text(text)
+    return project.load_project(p)
+
+
+def test_graded_transition_sections_step_the_stiffness(tmp_path):
+    rp = graded_project(tmp_path)
+    lc = build_context(rp).lines["32 m"]
+    bounds = transition.line_boundaries(lc)
+    assert [round(b.x, 1) for b in bounds] == [-10.2, 0.0, 97.8]  # midway between rail seats at (j + 0.5) 0.6 m
+    k = [b.from_stiffness for b in bounds] + [bounds[-1].to_stiffness]
+    assert k[0] < k[1] < k[2] and k[3] == k[0]  # embankment < graded < deck > exit embankment
+    # the pier pattern's static rail deformation on the graded stacks: at the settled pier, 32 m from the steps,
+    # that of the deck's stack everywhere (the step's influence decays over a few metres); near the abutment the
+    # stacks matter
+    pier, emb = transition.unit_deformations(lc)
+    assert not emb.any()
+    x = lc.profile_x
+    deck = transition.unit_deformations(lc, bounds[1].to_stack)[0]
+    i = np.argmin(np.abs(x - lc.geom.support_x[1]))
+    assert pier[i] == pytest.approx(deck[i], rel=1e-6)
+    j = np.argmin(np.abs(x + 0.3))
+    assert abs(pier[j] - deck[j]) > 0.05 * abs(deck[j])
+
+
+def test_zero_embankment_settlement_equals_the_study_run_and_the_profile_its_closed_form():
+    text = (SAMPLES / "transition.toml").read_text().replace("cars = 3", "cars = 1")
+    text = _with_embankment(text, '[track.embankment]\nshape = "cosine"\nsettlement_mm = 3.0\nlength_m = 20.0\n')
+    rp = project.resolve(project.parse_project(text, "t.toml"), "t.toml", SAMPLES, "0")
+    ctx = build_context(rp)
+    lc = ctx.lines["32 m"]
+    pier, emb = transition.unit_deformations(lc)
+    # the pier pattern on the long seat domain equals the study's closed form on its 40 m of ground
+    assert np.max(np.abs(pier - lc.unit_rail_deformation)) < 1e-6 * np.max(np.abs(pier))
+    far = np.abs(lc.profile_x - lc.geom.end / 2) > lc.geom.end / 2 + 40.0
+    assert emb[far] == pytest.approx(1.0, abs=1e-6)  # the rail lies on the fully settled bed far out
+    assert emb.max() < 1.001 and emb[np.abs(lc.profile_x - lc.geom.end / 2) < 10.0] == pytest.approx(0.0, abs=1e-9)
+    t = rp.trains[0]
+    speed = t.spec.speed_list[0]
+    d = rp.project.project.design_settlement
+    mine = transition.run_levels(ctx, t.spec.name, speed, "32 m", [(d, 0.0)], [0])[0][0]
+    study = run_case(ctx, Case(t.spec.name, speed, "32 m", d, 0))
+    scale = np.abs(study.wheel_force).max()
+    assert np.max(np.abs(mine.wheel_force - study.wheel_force)) < 1e-6 * scale
