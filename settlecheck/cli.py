@@ -261,6 +261,25 @@ def library_show(name):
     raise InputError("<library>", name, "no such data set; see 'settlecheck library'")
 
 
+def _print_transition(tr: dict | None) -> None:
+    """The static transition rules and the critical embankment settlement of ``check`` (nothing without them)."""
+    if not tr:
+        return
+    for s in tr["static_checks"]:
+        click.echo(
+            f"{'transition':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
+            f"{s['limit']:9.4g} {s['utilisation']:6.3f}  {s['status'].upper()}"
+        )
+    c = tr["critical_embankment"]
+    if c is not None:
+        where = (
+            f"{c['settlement_mm']:.2f} mm ({c['rule_id']}, {c['kind']})"
+            if c["settlement_mm"] is not None
+            else ("not reached within the settlement range")
+        )
+        click.echo(f"critical embankment settlement: {where}")
+
+
 @main.command()
 @click.argument("directory", type=click.Path())
 @click.option(
@@ -268,7 +287,8 @@ def library_show(name):
     default="quick",
     show_default=True,
     help="sample project to copy: quick, quick_verified (with EXAMPLE verification records), acceptance (load "
-    "cases for acceptance), wuhan-guangzhou, basis_spatial (spatial model) or transition (support stacks)",
+    "cases for acceptance), wuhan-guangzhou, basis_spatial (spatial model), transition (support stacks) or "
+    "embankment (settled embankment at the abutments)",
 )
 def init(directory, sample):
     """Scaffold a project directory from a shipped sample project."""
@@ -873,6 +893,7 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
                     f"{'static':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
                     f"{s['limit']:9.4g} {s['utilisation']:6.3f}  {s['status'].upper()}"
                 )
+    _print_transition(res.get("transition"))
     if dc["target_threshold_mm"] is not None:
         click.echo(f"target threshold {dc['target_threshold_mm']:.2f} mm: {'PASS' if dc['target_pass'] else 'FAIL'}")
     for v in res["validity"]:

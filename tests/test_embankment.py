@@ -186,3 +186,32 @@ def test_zero_embankment_settlement_equals_the_study_run_and_the_profile_its_clo
     study = run_case(ctx, Case(t.spec.name, speed, "32 m", d, 0))
     scale = np.abs(study.wheel_force).max()
     assert np.max(np.abs(mine.wheel_force - study.wheel_force)) < 1e-6 * scale
+
+
+def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_junit(tmp_path):
+    """The sample with the embankment settled 6 mm (above the recalled 5 mm): ``check`` exits 1, the JUnit names the
+    failing transition rule, results.json gives the critical embankment settlement 5 mm governed by it. The range
+    ends at 10 mm, below the dynamic critical value, to keep the test short (no bisection runs)."""
+    text = (SAMPLES / "embankment.toml").read_text()
+    assert "settlement_mm = 4.0" in text and "settlement_range_mm = [0.0, 30.0]   # boundary" in text
+    text = text.replace("settlement_mm = 4.0", "settlement_mm = 6.0")
+    text = text.replace(
+        "settlement_range_mm = [0.0, 30.0]   # boundary", "settlement_range_mm = [0.0, 10.0]   # boundary"
+    )
+    p = tmp_path / "embankment.toml"
+    p.write_text(text)
+    junit, out = tmp_path / "junit.xml", tmp_path / "results.json"
+    r = CliRunner().invoke(main, ["check", str(p), "--junit", str(junit), "--json", str(out), "--no-cache"])
+    assert r.exit_code == 1, r.output
+    assert "critical embankment settlement: 5.00 mm (CN.TB10621.TRANS_DIFF_SLAB, static)" in r.output
+    xml = junit.read_text()
+    assert 'classname="transition.32 m" name="CN.TB10621.TRANS_DIFF_SLAB"' in xml
+    assert "CN.TB10621.TRANS_DIFF_SLAB: 6 mm &gt; 5" in xml
+    import json
+
+    tr = json.loads(out.read_text())["transition"]
+    assert tr["passed"] is False and tr["critical_embankment"]["settlement_mm"] == pytest.approx(5.0)
+    assert tr["lines"][0]["dynamic_critical"]["status"] == "not-reached"
+    levels = sorted({b["embankment_settlement_mm"] for b in tr["lines"][0]["boundaries"]})
+    assert levels == pytest.approx([0.0, 5.0, 6.0, 10.0])
+    assert {b["pier_settlement_mm"] for b in tr["lines"][0]["boundaries"]} == {2.0}

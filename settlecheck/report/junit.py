@@ -10,6 +10,28 @@ def _unit(u: str) -> str:
     return "" if u == "1" else f" {u}"
 
 
+def _transition_cases(suite, tr: dict) -> tuple[int, int]:
+    """Test cases of the transition (results.json ``transition``): every static transition rule, and with an
+    embankment the dynamic rules at its design settlement per (train, line); returns (cases, failures) [-]."""
+    n = fail = 0
+    for s in tr.get("static_checks", []):
+        case = ET.SubElement(suite, "testcase", classname=f"transition.{s['girder']}", name=s["rule_id"])
+        n += 1
+        if s["status"] == "fail":
+            fail += 1
+            ET.SubElement(
+                case, "failure", message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}"
+            )
+    for t in tr.get("lines", []) if tr.get("embankment") else []:
+        name = f"dynamic rules at the design embankment settlement, {t['train']} {t['speed_kmh']:.0f} km/h"
+        case = ET.SubElement(suite, "testcase", classname=f"transition.{t['girder']}", name=name)
+        n += 1
+        if t["design_failing_rule"]:
+            fail += 1
+            ET.SubElement(case, "failure", message=f"{t['design_failing_rule']} fails (results.json transition)")
+    return n, fail
+
+
 def junit_xml(results: dict) -> str:
     """JUnit XML text of the design check in ``results``."""
     dc = results["design_check"]
@@ -41,6 +63,8 @@ def junit_xml(results: dict) -> str:
             ET.SubElement(
                 case, "failure", message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}"
             )
+    t_n, t_fail = _transition_cases(suite, results.get("transition") or {})
+    n, fail = n + t_n, fail + t_fail
     if dc["target_threshold_mm"] is not None:
         case = ET.SubElement(suite, "testcase", classname="threshold", name="governing threshold >= target")
         n += 1
