@@ -107,11 +107,16 @@ def _with_embankment(text: str, table: str) -> str:
             "not used",
         ),
         ('[track.embankment]\nshape = "ramp"\n', "track.embankment.shape", "ramp"),
+        ("NO_SECTIONS", "track.embankment", "needs the track sections"),
     ],
 )
 def test_bad_embankment_input_names_the_key_and_exits_2(tmp_path, table, key, message):
     p = tmp_path / "p.toml"
-    p.write_text(_with_embankment((SAMPLES / "transition.toml").read_text(), table))
+    text = (SAMPLES / "transition.toml").read_text()
+    if table == "NO_SECTIONS":
+        text = text[: text.index("\n[[track.section]]\nregion")] + "\n" + text[text.index("[track.irregularity]") :]
+        table = '[track.embankment]\nshape = "linear"\nsettlement_mm = 3.0\nlength_m = 10.0\n'
+    p.write_text(_with_embankment(text, table))
     r = CliRunner().invoke(main, ["validate", str(p)])
     assert r.exit_code == 2, r.output
     assert key in r.output and message in r.output and "Traceback" not in r.output

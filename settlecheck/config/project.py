@@ -922,6 +922,13 @@ def resolve(proj: Project, file: str, base_dir: Path, sha: str) -> ResolvedProje
             veh = library.load("vehicles", name, base_dir=base_dir, file=file, key=f"fleet[{i}].train")
         trains.append(_train_load_cases(fl, veh, lines))
     stacks = sections.resolve_stacks(t.sections, fast, lines, base_dir, file)
+    if t.embankment is not None and not t.sections:
+        raise InputError(
+            file,
+            "track.embankment",
+            "an embankment settlement needs the track sections it settles: add [[track.section]] entries (e.g. "
+            "region = 'approach', 'bridge', 'exit' with their support stacks; docs/embankment.md)",
+        )
     verification = None
     if proj.rules.verification is not None:
         vp = Path(proj.rules.verification)

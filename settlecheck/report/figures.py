@@ -387,7 +387,7 @@ def transition_wheel_forces(h: dict) -> str:
     Parameters
     ----------
     h : dict
-        From :func:`settlecheck.report.sections.transition_run`: ``x_wheel`` [m] and ``wheel_kN`` [kN] per
+        From :func:`settlecheck.report.transition.trace_figure_data`: ``x_wheel`` [m] and ``wheel_kN`` [kN] per
         wheel, ``p0_kN``, ``zone`` [m], ``boundaries`` [(x [m], stack before, stack after)], ``supports_x`` [m].
     """
     fig, axes = _grid(2, 1, 1.7)

@@ -59,7 +59,9 @@ def transition_section(num, study) -> dict | None:
         f"{to_kmh(lt.speed):g} km/h, line {lt.line}, design state ({state}), {lt.trace.label.split(', ')[-1]}. "
         "Shaded: evaluation zone; red dashed: section boundary (stiffness step); thin verticals: supports."
     )
-    figure = num.figure("transition", caption, figures.transition_wheel_forces(h), "history")
+    figure = None  # no stiffness step (one stack along a line with a settled embankment): no boundary to plot
+    if h["boundaries"]:
+        figure = num.figure("transition", caption, figures.transition_wheel_forces(h), "history")
     table = num.table(
         "transition_extremes",
         f"Extremes of the first car at each track-section boundary (within ±{WINDOW:g} m) at {LEVELS} or more "

@@ -190,7 +190,7 @@ class CriticalEmbankment:
 def critical_embankment(static: list[TransitionCheck], lines: list[LineTransition]) -> CriticalEmbankment | None:
     """The smallest of the static critical amplitudes and the dynamic ones (the largest passing amplitude of each
     bracket); None without an embankment."""
-    if not lines or all(t.critical is None for t in lines):
+    if not static and all(t.critical is None for t in lines):
         return None
     cands = [
         (s.critical_embankment, s.rule_id, "static", s.line, None) for s in static if s.critical_embankment is not None
@@ -266,8 +266,8 @@ def transition_study(rp, ctx, active, criteria: dict, cache, jobs, scheduler, pr
         v = max(t.spec.speed_list)
         for ln in rp.lines:
             name = ln.spec.name
-            if not line_boundaries(ctx.lines[name]):
-                continue
+            if not line_boundaries(ctx.lines[name]) and rp.project.track.embankment is None:
+                continue  # no stiffness step and no settled bed: nothing to run
             crit = [c for c in criteria[name] if c.companion_of is None and c.applies(v, rp.project.track.track_type)]
             key = task_key(
                 {"kind": "transition", "project": rp.input_sha256, "train": t.spec.name, "line": name, "speed": v}
