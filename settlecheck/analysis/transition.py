@@ -535,7 +535,7 @@ class LineTransition:
         """Display form; the trace only in the cache (``with_trace``)."""
         out = {
             "train": self.train,
-            "speed_kmh": to_kmh(self.speed),
+            "speed_kmh": round(to_kmh(self.speed), 6),
             "girder": self.line,
             "zone_m": list(self.zone),
             "supports_x_m": list(self.supports_x),
