@@ -125,6 +125,9 @@ def input_files(rp: ResolvedProject, rule_sets: tuple[tuple[str, Path], ...] = (
     for d in rp.project.track.defects:
         if d.kind == "csv":
             entries.append(("defect CSV", d.path, rp.base_dir / d.path))
+    emb = rp.project.track.embankment
+    if emb is not None and emb.path is not None:
+        entries.append(("embankment CSV", emb.path, rp.base_dir / emb.path))
     out, seen = [], set()
     for role, name, path in entries:
         path = path.resolve()

@@ -18,6 +18,7 @@ import numpy as np
 from settlecheck.analysis import sweep
 from settlecheck.analysis.cache import task_key
 from settlecheck.analysis.execution import Task, run_tasks
+from settlecheck.analysis.provenance import file_sha256
 from settlecheck.analysis.transition import LineTransition, bed_of, line_boundaries, line_transition
 from settlecheck.excitation.embankment import BedSamples, bed_samples
 from settlecheck.rules.evaluate import ActiveRule, outcome
@@ -256,6 +257,17 @@ def _line_task(rp, train: str, speed: float, line: str, criteria) -> dict:
     return line_transition(ctx, train, speed, line, criteria, sweep.realizations(rp)).to_json()
 
 
+def transition_inputs(rp, train: str, speed: float, line: str, criteria) -> dict:
+    """Everything a transition task depends on (its cache key): the group's physical inputs (the stacks, the
+    track with its embankment, the design settlement, the criteria), the measured bed's content and this
+    module's kind of task."""
+    inputs = sweep.group_inputs(rp, sweep.Group(train, speed, line), criteria, "transition")
+    emb = rp.project.track.embankment
+    if emb is not None and emb.path is not None:
+        inputs["embankment_csv_sha256"] = file_sha256(rp.base_dir / emb.path)
+    return inputs | {"kind": "transition"}
+
+
 def transition_study(rp, ctx, active, criteria: dict, cache, jobs, scheduler, progress) -> TransitionResult | None:
     """The transition study of a project with track sections (None without): every train at its highest speed
     on every line, cached with the study (one task per pair)."""
@@ -269,10 +281,7 @@ def transition_study(rp, ctx, active, criteria: dict, cache, jobs, scheduler, pr
             if not line_boundaries(ctx.lines[name]) and rp.project.track.embankment is None:
                 continue  # no stiffness step and no settled bed: nothing to run
             crit = [c for c in criteria[name] if c.companion_of is None and c.applies(v, rp.project.track.track_type)]
-            key = task_key(
-                {"kind": "transition", "project": rp.input_sha256, "train": t.spec.name, "line": name, "speed": v}
-                | {"criteria": [[c.id, c.limit_si] for c in crit]}
-            )
+            key = task_key(transition_inputs(rp, t.spec.name, v, name, crit))
             tasks.append(
                 Task(
                     key,
