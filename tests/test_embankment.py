@@ -220,3 +220,32 @@ def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_ju
     levels = sorted({b["embankment_settlement_mm"] for b in tr["lines"][0]["boundaries"]})
     assert levels == pytest.approx([0.0, 5.0, 6.0, 10.0])
     assert {b["pier_settlement_mm"] for b in tr["lines"][0]["boundaries"]} == {2.0}
+
+
+def test_boundary_extremes_take_the_first_car_within_the_stretch():
+    """A synthetic run: one car (wheels 0, 2.5, 17.5, 20 m behind the leading wheel), the leading wheel from -50 to
+    50 m; a force bump of +10 kN on wheel 3 at x = 1 m, a car-body spike over the rear bogie when its centre is at
+    x = 5 m, and one far outside the stretch."""
+    from settlecheck.analysis.simulate import SimulationResult
+
+    x_lead = np.linspace(-50.0, 70.0, 1201)
+    offsets = np.array([0.0, 2.5, 17.5, 20.0])
+    xw = x_lead[:, None] - offsets[None, :]
+    force = np.full(xw.shape, 65e3)
+    force[np.argmin(np.abs(xw[:, 2] - 1.0)), 2] += 10e3
+    force[np.argmin(np.abs(xw[:, 0] + 30.0)), 0] -= 40e3  # outside +-10 m of the boundary at 0
+    acc = np.zeros((len(x_lead), 1, 3))
+    rear = 0.5 * (xw[:, 2] + xw[:, 3])
+    acc[np.argmin(np.abs(rear - 5.0)), 0, 2] = -0.7
+    acc[np.argmin(np.abs(rear - 30.0)), 0, 2] = 2.0
+    rail = 1e-3 * (1.0 + 0.1 * (np.abs(x_lead) < 1.0))
+    res = SimulationResult(
+        x_lead / 80.0, x_lead, acc, np.zeros((len(x_lead), 1, 2)), force, np.zeros((len(x_lead), 1)),
+        np.zeros((len(x_lead), 1)), rail, np.full(4, 65e3), offsets, np.array([10.0]), 80.0,
+    )  # fmt: skip
+    at, before = transition.boundary_extremes([res], 0.0)
+    assert at.max_force == pytest.approx(75e3) and at.min_force == pytest.approx(65e3)
+    assert at.factor == pytest.approx(75 / 65) and at.unloading == pytest.approx(0.0)
+    assert at.carbody_acc == pytest.approx(0.7) and at.rail_deflection == pytest.approx(1.1e-3)
+    assert before.max_force == pytest.approx(65e3) and before.carbody_acc == 0.0
+    assert transition.stretch_extremes([res], 200.0, 210.0) is None

@@ -208,9 +208,10 @@ class Extremes:
         (P0 - min_force) / P0 [-].
     carbody_acc : float
         Peak |a| of the first car's floor over a bogie while that bogie's centre is within the stretch [m/s^2].
-    rail_deflection : float
+    rail_deflection : float or None
         Largest rail displacement under the leading wheel within the stretch [m] (down positive; the static
-        deformation of the settlement is in the excitation, not in this value).
+        deformation of the settlement is in the excitation, not in this value); None when the leading wheel is
+        not recorded there.
     """
 
     max_force: float
@@ -218,7 +219,7 @@ class Extremes:
     factor: float
     unloading: float
     carbody_acc: float
-    rail_deflection: float
+    rail_deflection: float | None
 
     def to_json(self) -> dict:
         """Display form (kN, m/s^2, mm)."""
@@ -228,7 +229,7 @@ class Extremes:
             "dynamic_factor": self.factor,
             "unloading_rate": self.unloading,
             "carbody_acceleration_m_s2": self.carbody_acc,
-            "rail_deflection_mm": to_mm(self.rail_deflection),
+            "rail_deflection_mm": None if self.rail_deflection is None else to_mm(self.rail_deflection),
         }
 
     @classmethod
@@ -240,7 +241,7 @@ class Extremes:
             d["dynamic_factor"],
             d["unloading_rate"],
             d["carbody_acceleration_m_s2"],
-            d["rail_deflection_mm"] * 1e-3,
+            metres(d["rail_deflection_mm"]),
         )
 
 
@@ -266,7 +267,7 @@ def stretch_extremes(results: list[SimulationResult], a: float, b: float) -> Ext
             defl = max(defl, float(res.rail_disp[m].max()))
     if p0 is None:
         return None
-    return Extremes(hi, lo, hi / p0, (p0 - lo) / p0, acc, defl)
+    return Extremes(hi, lo, hi / p0, (p0 - lo) / p0, acc, defl if np.isfinite(defl) else None)
 
 
 def boundary_extremes(results: list[SimulationResult], xb: float) -> tuple[Extremes | None, Extremes | None]:
