@@ -235,9 +235,10 @@ class TransitionResult:
 
     @property
     def passed(self) -> bool:
-        """Every static transition rule passes at the design state, and no dynamic rule fails at the embankment's
-        design amplitude (the critical amplitude is at least the design amplitude)."""
-        return not any(s.status == "fail" for s in self.static) and not any(t.design_failing for t in self.lines)
+        """Every static transition rule passes at the design state, and with an embankment no dynamic rule fails on
+        the runs at its design amplitude (without one the pier's design check is the study's own)."""
+        dynamic_fail = self.embankment is not None and any(t.design_failing for t in self.lines)
+        return not any(s.status == "fail" for s in self.static) and not dynamic_fail
 
     def to_json(self) -> dict:
         """Display form (no traces)."""
