@@ -4,8 +4,9 @@ bracketed search of the critical embankment settlement (docs/embankment.md).
 
 A *level* is the embankment amplitude e [m] when the project has an ``[track.embankment]`` (the pier pattern
 then at the design settlement), otherwise the settlement d of the line's pier pattern [m]. The rail's static
-deformation is the superposition of the pier pattern's and the embankment bed's, both mapped with the support
-stiffness of every rail seat (:func:`settlecheck.excitation.mapping.rail_on_base`).
+deformation is the superposition of the pier pattern's (mapped as the study maps it) and the embankment bed's
+(:func:`settlecheck.excitation.mapping.rail_on_base`), both with the static stiffness of every rail seat's stack
+(:func:`unit_deformations`).
 """
 
 from __future__ import annotations
