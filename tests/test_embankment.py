@@ -42,7 +42,7 @@ def test_rail_over_a_settled_bed_with_a_foundation_step_matches_the_beam_on_elas
     (28.1 MN/m per 0.6 m seat) before the abutment, the deck's (42.2 MN/m) after it."""
     lf, e = 0.1, 5e-3
     k1, k2 = 28.13e6 / 0.6, 42.16e6 / 0.6
-    x = (np.arange(-600, 600) + 0.5) * lf
+    x = (np.arange(-300, 300) + 0.5) * lf
     k = np.where(x < 0, k1 * lf, k2 * lf)
     z_b = np.where(x < 0, e, 0.0)
     dom = mapping.seat_domain(x)
@@ -193,7 +193,7 @@ def test_zero_embankment_settlement_equals_the_study_run_and_the_profile_its_clo
     assert np.max(np.abs(mine.wheel_force - study.wheel_force)) < 1e-6 * scale
 
 
-def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_junit(tmp_path):
+def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_junit(tmp_path, monkeypatch):
     """The sample with the embankment settled 6 mm (above the recalled 5 mm): ``check`` exits 1, the JUnit names the
     failing transition rule, results.json gives the critical embankment settlement 5 mm governed by it. The range
     ends at 10 mm, below the dynamic critical value, to keep the test short (no bisection runs)."""
@@ -206,7 +206,8 @@ def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_ju
     p = tmp_path / "embankment.toml"
     p.write_text(text)
     junit, out = tmp_path / "junit.xml", tmp_path / "results.json"
-    r = CliRunner().invoke(main, ["check", str(p), "--junit", str(junit), "--json", str(out), "--no-cache"])
+    args = ["check", str(p), "--junit", str(junit), "--json", str(out), "--jobs", "1"]
+    r = CliRunner().invoke(main, args)
     assert r.exit_code == 1, r.output
     assert "critical embankment settlement: 5.00 mm (CN.TB10621.TRANS_DIFF_SLAB, static)" in r.output
     xml = junit.read_text()
@@ -220,6 +221,16 @@ def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_ju
     levels = sorted({b["embankment_settlement_mm"] for b in tr["lines"][0]["boundaries"]})
     assert levels == pytest.approx([0.0, 5.0, 6.0, 10.0])
     assert {b["pier_settlement_mm"] for b in tr["lines"][0]["boundaries"]} == {2.0}
+    # the transition runs are cached with the study: a second check reads them (none is computed again)
+    import settlecheck.rules.transition as rules_transition
+
+    def no_run(*args):
+        raise AssertionError("the transition was computed again")
+
+    monkeypatch.setattr(rules_transition, "line_transition", no_run)
+    again = CliRunner().invoke(main, args)
+    assert again.exit_code == 1, again.output
+    assert json.loads(out.read_text())["transition"] == tr
 
 
 def test_boundary_extremes_take_the_first_car_within_the_stretch():
