@@ -55,7 +55,7 @@ def test_transition_sample_runs_end_to_end_with_the_wheel_forces_across_the_tran
     assert {n["rule_id"] for n in tr["not_evaluated"]} == {"CN.TB10621.TRANS_DIFF_SLAB", "CN.TB10621.TRANS_ANGLE_SLAB"}
     table = html[html.index('id="transition-extremes"') :]
     table = table[: table.index("</table>")]
-    assert len(table.split("<tr>")[2:]) == len(rows)
+    assert table.count('<tr class="at">') == table.count('<tr class="baseline">') == len(rows)
 
 
 def test_evaluation_zone_covers_the_section_boundaries(tmp_path):
