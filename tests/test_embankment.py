@@ -108,10 +108,14 @@ def _with_embankment(text: str, table: str) -> str:
         ),
         ('[track.embankment]\nshape = "ramp"\n', "track.embankment.shape", "ramp"),
         ("NO_SECTIONS", "track.embankment", "needs the track sections"),
+        ('[track.embankment]\nshape = "csv"\npath = "bed.csv"\n', "track.embankment.path", "line 3"),
+        ('[track.embankment]\nshape = "csv"\npath = "deck.csv"\n', "deck.csv", "no settlement off the bridge"),
     ],
 )
 def test_bad_embankment_input_names_the_key_and_exits_2(tmp_path, table, key, message):
     p = tmp_path / "p.toml"
+    (tmp_path / "bed.csv").write_text("x_m,z_mm\n-20,3\n-10,x\n")
+    (tmp_path / "deck.csv").write_text("x_m,z_mm\n10,3\n20,4\n")
     text = (SAMPLES / "transition.toml").read_text()
     if table == "NO_SECTIONS":
         text = text[: text.index("\n[[track.section]]\nregion")] + "\n" + text[text.index("[track.irregularity]") :]

@@ -36,9 +36,12 @@ from settlecheck.analysis.explicit_stability import (
     unstable_vehicle_mode,
 )
 from settlecheck.analysis.simulate import check_stability, check_supports, check_window_margin
+from settlecheck.analysis.transition import expected_runs
 from settlecheck.config.project import ResolvedProject
+from settlecheck.config.sections import line_end
 from settlecheck.config.variants import affected_trains
 from settlecheck.errors import InputError, NumericalError
+from settlecheck.excitation.embankment import bed_shape
 from settlecheck.excitation.irregularity import read_profile_csv
 from settlecheck.units import HOUR, to_hours, to_mm
 
@@ -147,14 +150,19 @@ def read_referenced_csv(rp: ResolvedProject, key: str, relpath: str) -> tuple[np
 
 
 def check_data_files(rp: ResolvedProject) -> None:
-    """Read the measured profile and every defect CSV (errors name the project file, the key path, the CSV
-    file and its line)."""
+    """Read the measured profile, every defect CSV and the measured embankment bed (errors name the project file,
+    the key path, the CSV file and its line)."""
     irr = rp.project.track.irregularity
     if irr.profile_csv is not None:
         read_referenced_csv(rp, "track.irregularity.profile_csv", irr.profile_csv)
     for i, d in enumerate(rp.project.track.defects):
         if d.kind == "csv":
             read_referenced_csv(rp, f"track.defects[{i}].path", d.path)
+    emb = rp.project.track.embankment
+    if emb is not None and emb.path is not None:
+        read_referenced_csv(rp, "track.embankment.path", emb.path)
+        for ln in rp.lines:  # a settlement off the bridge of every line (embankment.bed_shape names the file)
+            bed_shape(emb, rp.base_dir, line_end(ln.girders, ln.spec.gap))
 
 
 def check_design_settlement(rp: ResolvedProject) -> None:
@@ -319,6 +327,7 @@ def study_size(ctx: StudyContext, method: str) -> StudySize:
             for ln in rp.lines
         ]
         runs = groups // len(rp.lines) * n_real * sum(per_line)
+    runs += expected_runs(ctx, n_real)
     memory = 0
     for lc in ctx.lines.values():
         ext = lc.extent

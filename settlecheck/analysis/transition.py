@@ -588,3 +588,21 @@ def line_transition(ctx: StudyContext, train: str, speed: float, line: str, crit
         crit,
         first_failing(design_runs, criteria, evaluation_zone(lc)),
     )
+
+
+def expected_runs(ctx: StudyContext, realizations: int) -> int:
+    """Full runs the transition study makes at most (for the study-size estimate) [-]: per (train, line) with
+    boundaries or an embankment, every level on the step and on each baseline, and the bisection steps."""
+    rp = ctx.rp
+    if not rp.project.track.sections or rp.project.analysis.model != "vertical":
+        return 0
+    runs = 0
+    for lc in ctx.lines.values():
+        bounds = line_boundaries(lc)
+        if not bounds and bed_of(lc) is None:
+            continue
+        per_level = 1 + len({b.from_stack for b in bounds})
+        lo, hi = level_range(lc)
+        bisection = int(np.ceil(np.log2(max(hi - lo, CRITICAL_RESOLUTION) / CRITICAL_RESOLUTION)))
+        runs += (len(levels_of(lc)) * per_level + (bisection if bed_of(lc) is not None else 0)) * realizations
+    return runs * len(rp.trains)
