@@ -264,3 +264,29 @@ def test_boundary_extremes_take_the_first_car_within_the_stretch():
     assert at.carbody_acc == pytest.approx(0.7) and at.rail_deflection == pytest.approx(1.1e-3)
     assert before.max_force == pytest.approx(65e3) and before.carbody_acc == 0.0
     assert transition.stretch_extremes([res], 200.0, 210.0) is None
+
+
+def test_graded_transition_runs_every_boundary_against_its_baseline(tmp_path):
+    """The graded approach on a smooth track at pier settlement 0: each boundary gets its rows, and on its
+    baseline (the stack the train comes from everywhere) the wheel force stays at P0 away from the bridge, while the
+    stiffness step itself moves it."""
+    graded_project(tmp_path)
+    text = (tmp_path / "graded_project.toml").read_text().replace("cars = 3", "cars = 1")
+    text = text.replace('spectrum = "tbt3352_vertical"', 'spectrum = "none"')
+    text = text.replace("settlement_range_mm = [0.0, 30.0]", "settlement_range_mm = [0.0, 1.0]")
+    (tmp_path / "graded_project.toml").write_text(text)
+    rp = project.load_project(tmp_path / "graded_project.toml")
+    ctx = build_context(rp)
+    t = rp.trains[0]
+    rows, _ = transition.boundary_table(ctx, t.spec.name, t.spec.speed_list[0], "32 m", [None])
+    assert len(rows) == 3 * 3  # levels 0, 0.5, 1 mm (the 5 mm design lies outside) x three boundaries
+    first = next(r for r in rows if r.pier == 0.0 and r.boundary.x < -1.0)
+    assert first.boundary.from_stack == "ballasted_embankment_zhai2004" and first.boundary.to_stack == "graded_test"
+    p0 = 65e3
+    # uniform track: P0 to the ripple of the discrete supports (the sleeper-passing frequency), as on the plain
+    # stretch before the step in the run with it
+    assert first.baseline.max_force == pytest.approx(p0, rel=1e-2) and first.baseline.min_force == pytest.approx(
+        p0, rel=1e-2
+    )
+    assert first.before.max_force == pytest.approx(first.baseline.max_force, rel=1e-3)
+    assert first.at.max_force - first.at.min_force > 3 * (first.baseline.max_force - first.baseline.min_force)
