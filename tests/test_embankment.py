@@ -108,6 +108,11 @@ def _with_embankment(text: str, table: str) -> str:
         ),
         ('[track.embankment]\nshape = "ramp"\n', "track.embankment.shape", "ramp"),
         ("NO_SECTIONS", "track.embankment", "needs the track sections"),
+        (
+            '[track.embankment]\nshape = "linear"\nsettlement_mm = 3.0\nlength_m = 9.0\nsettlement_range_mm = [2, 9]\n',
+            "track.embankment.settlement_range_mm",
+            "must be [0, max]",
+        ),
         ('[track.embankment]\nshape = "csv"\npath = "bed.csv"\n', "track.embankment.path", "line 3"),
         ('[track.embankment]\nshape = "csv"\npath = "deck.csv"\n', "deck.csv", "no settlement off the bridge"),
     ],

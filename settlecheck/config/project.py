@@ -263,7 +263,7 @@ class EmbankmentSpec:
         ge=0,
         le=MAX_EMBANKMENT_SETTLEMENT_MM,
         default=(0.0, 0.030),
-        doc="[min, max] of the embankment amplitude for the boundary table and the critical search",
+        doc="[0, max] of the embankment amplitude for the boundary table and the critical search",
     )
 
     def _check(self, file, path):
@@ -276,9 +276,12 @@ class EmbankmentSpec:
             if getattr(self, name) is not None:
                 raise InputError(file, f"{path}.{keys[name]}", f"not used with shape '{self.shape}'; remove it")
         r = self.settlement_range
-        if len(r) != 2 or not r[1] > r[0]:
+        if len(r) != 2 or not r[1] > r[0] or r[0] != 0.0:
             raise InputError(
-                file, f"{path}.settlement_range_mm", f"value {[v / MM for v in r]} must be [min, max] with max > min"
+                file,
+                f"{path}.settlement_range_mm",
+                f"value {[v / MM for v in r]} must be [0, max] with max > 0: the boundary table and the critical "
+                "search start at the level embankment",
             )
 
 

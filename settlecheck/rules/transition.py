@@ -200,7 +200,7 @@ def critical_embankment(static: list[TransitionCheck], lines: list[LineTransitio
         c = t.critical
         if c is None or c.status == "not-reached":
             continue
-        e = 0.0 if c.status == "fails-at-range-min" else c.passing
+        e = 0.0 if c.status == "fails-at-range-min" else c.passing  # the range starts at 0: fails without it
         cands.append((e, c.rule_id, "dynamic", t.line, f"{t.train}, {to_kmh(t.speed):.0f} km/h"))
     if not cands:
         return CriticalEmbankment(None, None, None, None, None)
