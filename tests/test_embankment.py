@@ -295,3 +295,17 @@ def test_graded_transition_runs_every_boundary_against_its_baseline(tmp_path):
     )
     assert first.before.max_force == pytest.approx(first.baseline.max_force, rel=1e-3)
     assert first.at.max_force - first.at.min_force > 3 * (first.baseline.max_force - first.baseline.min_force)
+
+
+def test_the_conclusions_name_the_critical_embankment_settlement():
+    from settlecheck.report.transition import transition_conclusions
+
+    tr = {
+        "embankment": {"shape": "cosine", "design_settlement_mm": 6.0, "settlement_range_mm": [0.0, 10.0]},
+        "critical_embankment": {"settlement_mm": 5.0, "kind": "static", "rule_id": "R.DIFF", "girder": "32 m"},
+        "static_checks": [{"rule_id": "R.DIFF", "status": "fail"}, {"rule_id": "R.ANGLE", "status": "pass"}],
+        "lines": [{"design_failing_rule": None}],
+    }
+    (text,) = transition_conclusions({"transition": tr})
+    assert "is 5.00 mm, governed by the static rule R.DIFF (line 32 m)" in text and "R.DIFF fail(s)" in text
+    assert transition_conclusions({"transition": None}) == []

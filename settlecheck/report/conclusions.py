@@ -8,6 +8,7 @@ text cannot drift from the results.
 from __future__ import annotations
 
 from settlecheck.report.sensitivity import LOCATION_TEXT, tornado_data
+from settlecheck.report.transition import transition_conclusions
 
 
 def _mm(x: float | None) -> str:
@@ -252,7 +253,7 @@ def conclusions(res: dict, data_sets: list[dict], refinement: list[dict] | None 
         Refinement runs of the governing case (display form).
     """
     return {
-        "conclusions": _conclusions(res) + _numerics(refinement or []),
+        "conclusions": _conclusions(res) + transition_conclusions(res) + _numerics(refinement or []),
         "limitations": _limitations(res, data_sets),
         "recommendations": _recommendations(res, data_sets),
     }

@@ -88,3 +88,23 @@ def transition_section(num, study) -> dict | None:
         "p0_kN": h["p0_kN"],
         "result": tr.to_json(),
     }
+
+
+def transition_conclusions(res: dict) -> list[str]:
+    """The conclusion sentence of the embankment at the abutments (none without one), from results.json."""
+    tr = res.get("transition") or {}
+    c, emb = tr.get("critical_embankment"), tr.get("embankment")
+    if not emb or c is None:
+        return []
+    if c["settlement_mm"] is None:
+        head = f"no rule reaches its limit up to {emb['settlement_range_mm'][1]:.2f} mm"
+    else:
+        head = f"{c['settlement_mm']:.2f} mm, governed by the {c['kind']} rule {c['rule_id']} (line {c['girder']})"
+    failing = [s["rule_id"] for s in tr["static_checks"] if s["status"] == "fail"]
+    failing += [t["design_failing_rule"] for t in tr["lines"] if t["design_failing_rule"]]
+    state = "every transition rule passes" if not failing else f"{', '.join(failing)} fail(s)"
+    return [
+        f"The critical embankment settlement (the largest amplitude of the {emb['shape']} bed settlement next to "
+        f"the abutments at which every rule passes, the piers at their design settlement) is {head}; at the "
+        f"design embankment settlement {emb['design_settlement_mm']:.2f} mm {state}."
+    ]
