@@ -238,8 +238,8 @@ def test_transition_rules_on_a_known_ramp_by_hand():
     e, d = 4e-3, 2e-3
     diff = rule("tb10621-2014", "CN.TB10621.TRANS_DIFF_SLAB")
     angle = rule("tb10621-2014", "CN.TB10621.TRANS_ANGLE_SLAB")
-    t_diff = index_terms(diff.rule.index, samples, geom.support_x, shape)
-    t_angle = index_terms(angle.rule.index, samples, geom.support_x, shape)
+    t_diff = index_terms(diff.index_entry.transition, samples, geom.support_x, shape)
+    t_angle = index_terms(angle.index_entry.transition, samples, geom.support_x, shape)
     assert index_value(t_diff, e, d) == pytest.approx(4e-3)
     assert index_value(t_angle, e, d) == pytest.approx(e / 10.0 + d / span)
     assert outcome(angle, index_value(t_angle, e, d), "static").value == pytest.approx(1e3 * (e / 10.0 + d / span))

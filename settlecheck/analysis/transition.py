@@ -21,7 +21,7 @@ from settlecheck.analysis.simulate import SimulationResult, run_lanes
 from settlecheck.config.sections import series_stiffness_at, stack_index, stacks_of
 from settlecheck.excitation import embankment, mapping
 from settlecheck.model.coupled import support_stacks
-from settlecheck.units import to_kmh, to_mm
+from settlecheck.units import KMH, KN, MM, MN_PER_M, to_kmh, to_kn, to_mm, to_mn_per_m
 
 WINDOW = 10.0
 """Half width [m] of the stretch around a boundary over which the extremes are taken (the stretch of the
@@ -34,7 +34,7 @@ CRITICAL_RESOLUTION = 0.25e-3
 
 def metres(mm: float | None) -> float | None:
     """A value in mm as metres [m] (None stays None)."""
-    return None if mm is None else mm * 1e-3
+    return None if mm is None else mm * MM
 
 
 @dataclass(frozen=True)
@@ -225,8 +225,8 @@ class Extremes:
     def to_json(self) -> dict:
         """Display form (kN, m/s^2, mm)."""
         return {
-            "max_force_kN": self.max_force / 1e3,
-            "min_force_kN": self.min_force / 1e3,
+            "max_force_kN": to_kn(self.max_force),
+            "min_force_kN": to_kn(self.min_force),
             "dynamic_factor": self.factor,
             "unloading_rate": self.unloading,
             "carbody_acceleration_m_s2": self.carbody_acc,
@@ -237,8 +237,8 @@ class Extremes:
     def from_json(cls, d: dict) -> Extremes:
         """Inverse of :meth:`to_json` (SI)."""
         return cls(
-            d["max_force_kN"] * 1e3,
-            d["min_force_kN"] * 1e3,
+            d["max_force_kN"] * KN,
+            d["min_force_kN"] * KN,
             d["dynamic_factor"],
             d["unloading_rate"],
             d["carbody_acceleration_m_s2"],
@@ -305,8 +305,8 @@ class BoundaryRow:
             "x_m": b.x,
             "from_stack": b.from_stack,
             "to_stack": b.to_stack,
-            "from_stiffness_MN_per_m": b.from_stiffness / 1e6,
-            "to_stiffness_MN_per_m": b.to_stiffness / 1e6,
+            "from_stiffness_MN_per_m": to_mn_per_m(b.from_stiffness),
+            "to_stiffness_MN_per_m": to_mn_per_m(b.to_stiffness),
             "stiffness_ratio": b.to_stiffness / b.from_stiffness,
             "pier_settlement_mm": to_mm(self.pier),
             "embankment_settlement_mm": to_mm(self.embankment),
@@ -324,11 +324,11 @@ class BoundaryRow:
             d["x_m"],
             d["from_stack"],
             d["to_stack"],
-            d["from_stiffness_MN_per_m"] * 1e6,
-            d["to_stiffness_MN_per_m"] * 1e6,
+            d["from_stiffness_MN_per_m"] * MN_PER_M,
+            d["to_stiffness_MN_per_m"] * MN_PER_M,
         )
         ex = {k: None if d[k] is None else Extremes.from_json(d[k]) for k in ("at", "before", "baseline")}
-        return cls(b, d["pier_settlement_mm"] * 1e-3, d["embankment_settlement_mm"] * 1e-3, **ex)
+        return cls(b, metres(d["pier_settlement_mm"]), metres(d["embankment_settlement_mm"]), **ex)
 
 
 def design_level(lc: LineContext) -> float:
@@ -553,7 +553,7 @@ class LineTransition:
         crit = d["dynamic_critical"]
         return cls(
             d["train"],
-            d["speed_kmh"] / 3.6,
+            d["speed_kmh"] * KMH,
             d["girder"],
             tuple(d["zone_m"]),
             tuple(d["supports_x_m"]),

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from settlecheck.analysis.transition import LEVELS, WINDOW
 from settlecheck.report import figures
-from settlecheck.units import to_kmh, to_mm
+from settlecheck.units import to_kmh, to_kn, to_mm, to_mn_per_m
 
 
 def trace_figure_data(lt) -> dict:
@@ -16,8 +16,8 @@ def trace_figure_data(lt) -> dict:
     bounds = list(dict.fromkeys((r.boundary.x, r.boundary.from_stack, r.boundary.to_stack) for r in lt.rows))
     return {
         "x_wheel": {f"wheel {w + 1}": x for w, x in enumerate(tr.x)},
-        "wheel_kN": {f"wheel {w + 1}": f / 1e3 for w, f in enumerate(tr.force)},
-        "p0_kN": tr.p0 / 1e3,
+        "wheel_kN": {f"wheel {w + 1}": to_kn(f) for w, f in enumerate(tr.force)},
+        "p0_kN": to_kn(tr.p0),
         "zone": lt.zone,
         "boundaries": bounds,
         "supports_x": list(lt.supports_x),
@@ -31,8 +31,8 @@ def _row(r) -> dict:
         "x_m": b.x,
         "from_stack": b.from_stack,
         "to_stack": b.to_stack,
-        "k_from": b.from_stiffness / 1e6,
-        "k_to": b.to_stiffness / 1e6,
+        "k_from": to_mn_per_m(b.from_stiffness),
+        "k_to": to_mn_per_m(b.to_stiffness),
         "pier_mm": to_mm(r.pier),
         "embankment_mm": to_mm(r.embankment),
     }
