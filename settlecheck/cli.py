@@ -412,21 +412,30 @@ def rules_show(ctx, name, verification, project):
         _echo_rule(r, (overrides or {}).get(r.id), records.get(r.id), ver is not None)
 
 
+def _rule_flag(e) -> str:
+    """The ``rules show`` note of how a study treats an index (catalogue entry ``e``; None: a plugin's own index,
+    no flag)."""
+    from settlecheck.analysis.catalogue import BEAM_END, EMBANKMENT, LINE_SURVEY, NO_MODEL
+
+    if e is None:
+        return ""
+    if e.lateral:
+        return '  [not evaluated: needs the spatial model, [analysis] model = "spatial"]'
+    if e.evaluation == NO_MODEL:  # neither model has girder torsion (track twist)
+        return f"  [not evaluated: needs {e.unmodelled}]"
+    return {
+        BEAM_END: "  [static check: settlement pattern + ZK live load on the girders' EI]",
+        LINE_SURVEY: "  [checked by settlecheck monitor on surveyed settlements; not evaluated by a study]",
+        EMBANKMENT: "  [static check of the embankment-abutment transition: [track.embankment] settlement]",
+    }.get(e.evaluation, "")
+
+
 def _echo_rule(r, ov, rec, show_verification: bool) -> None:
     """Print one rule of ``rules show``: limit in force (``ov`` an override or None), evidence, verification."""
-    from settlecheck.analysis.catalogue import BEAM_END, CATALOGUE, LINE_SURVEY, NO_MODEL
+    from settlecheck.analysis.catalogue import CATALOGUE
     from settlecheck.results import NOT_ON_A_RECORD, practice_text
 
-    e = CATALOGUE.get(r.index)  # None: a plugin's own index, no flag
-    flag = ""
-    if e is not None and e.lateral:
-        flag = '  [not evaluated: needs the spatial model, [analysis] model = "spatial"]'
-    elif e is not None and e.evaluation == NO_MODEL:  # neither model has girder torsion (track twist)
-        flag = f"  [not evaluated: needs {e.unmodelled}]"
-    elif e is not None and e.evaluation == BEAM_END:
-        flag = "  [static check: settlement pattern + ZK live load on the girders' EI]"
-    elif e is not None and e.evaluation == LINE_SURVEY:
-        flag = "  [checked by settlecheck monitor on surveyed settlements; not evaluated by a study]"
+    flag = _rule_flag(CATALOGUE.get(r.index))
     click.echo(f"{r.id}: {r.title}{flag}")
     unit = "" if r.unit == "1" else f" {r.unit}"  # a dimensionless limit is printed without "1"
     limit = f"{r.limit:g}{unit}" if ov is None else f"{ov:g}{unit} (override; rule file {r.limit:g}{unit})"
