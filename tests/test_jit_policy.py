@@ -61,6 +61,7 @@ def test_every_cached_kernel_carries_the_stamp_of_all_kernel_sources():
             cache_file = getattr(getattr(obj, "_cache", None), "_cache_file", None)
             if isinstance(obj, numba.core.dispatcher.Dispatcher) and cache_file is not None:
                 assert cache_file._source_stamp == kernels.SOURCES_STAMP, obj
+                assert kernels._LEAN_CACHE is None or type(obj._cache) is kernels._LEAN_CACHE, obj
                 stamped += 1
     assert stamped > 30  # every stage of every kernel module
     assert kernels._sources_stamp() == kernels.SOURCES_STAMP  # deterministic
@@ -81,3 +82,13 @@ def test_the_sources_stamp_changes_with_any_kernel_source(tmp_path, monkeypatch)
     record = fake / "_kernels" / "record.py"
     record.write_text(record.read_text() + "\n# an edit\n")
     assert kernels._sources_stamp() != before
+
+
+def test_lean_cache_falls_back_to_numbas_cache_where_its_internals_differ(monkeypatch):
+    from numba.core import caching
+
+    monkeypatch.delattr(caching.Cache, "_guard_against_spurious_io_errors")
+    assert kernels._lean_cache_class() is None
+    monkeypatch.setattr(kernels, "_LEAN_CACHE", None)
+    disp = numba.njit(cache=True)(_axpy)
+    assert kernels._lean_loading(disp)._cache is disp._cache

@@ -25,8 +25,11 @@ JIT_OPTIONS = dict(nogil=True, error_model="numpy", boundscheck=False, fastmath=
 """The JIT policy: no GIL, numpy error model, bounds checks off, and only the ``contract`` fast-math flag (fused
 multiply-add; no reassociation, so results stay deterministic)."""
 
-jit = numba.njit(cache=True, **JIT_OPTIONS)
-"""Compile a kernel with :data:`JIT_OPTIONS`."""
+
+def jit(fn):
+    """Compile a kernel with :data:`JIT_OPTIONS` (cached; loaded by :func:`_lean_loading`)."""
+    return _lean_loading(numba.njit(cache=True, **JIT_OPTIONS)(fn))
+
 
 STATUS_OK = 0
 STATUS_NON_FINITE = 1
@@ -93,6 +96,44 @@ SOURCES_STAMP = _sources_stamp()
 """The cache stamp of every kernel (:func:`_sources_stamp`)."""
 
 
+def _lean_cache_class():
+    """numba's function cache, loading a cached kernel without first refreshing the target context.
+
+    numba's ``Cache.load_overload`` refreshes the whole target context before it reads a cached function: it
+    imports and installs every typing and lowering registry of numba (its numpy, linalg, random, unicode, ...
+    implementations), about 0.4 s of CPU per process, which a cached kernel does not use: its machine code only
+    needs the runtime's symbols (``rtsys.initialize``, done here) and the C helpers every context installs.
+    Compiling (a cache miss) refreshes the context itself (numba's ``CompilerBase``), so nothing changes there.
+    Built from numba internals; None where they are not as expected (numba's own loading is then kept)."""
+    try:
+        from numba.core.caching import FunctionCache
+        from numba.core.runtime import rtsys
+    except ImportError:
+        return None
+    if not (hasattr(FunctionCache, "_load_overload") and hasattr(FunctionCache, "_guard_against_spurious_io_errors")):
+        return None
+
+    class LeanFunctionCache(FunctionCache):
+        def load_overload(self, sig, target_context):
+            rtsys.initialize(target_context)
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+
+    return LeanFunctionCache
+
+
+_LEAN_CACHE = _lean_cache_class()
+
+
+def _lean_loading(disp):
+    """Give a caching dispatcher the cache of :func:`_lean_cache_class` (same files, same index; where numba's
+    internals are not as expected the dispatcher keeps its own cache)."""
+    cache = getattr(disp, "_cache", None)
+    if _LEAN_CACHE is not None and type(cache).__name__ == "FunctionCache":
+        disp._cache = _LEAN_CACHE(disp.py_func)
+    return disp
+
+
 def _stamp_cache(disp):
     """Give a caching dispatcher :data:`SOURCES_STAMP` as its source stamp (numba internals; where they are not
     as expected the dispatcher keeps numba's own per-file stamp)."""
@@ -110,11 +151,11 @@ def jit_noalias(fn, cache: bool = True):
     ``cache=False`` only for inspecting the compiled code (tests)."""
     if _NOALIAS_DISPATCHER is None:
         disp = numba.njit(cache=cache, **JIT_OPTIONS)(fn)
-        return _stamp_cache(disp) if cache else disp
+        return _stamp_cache(_lean_loading(disp)) if cache else disp
     disp = _NOALIAS_DISPATCHER(py_func=fn, locals={}, targetoptions=dict(nopython=True, **JIT_OPTIONS))
     if cache:
         disp.enable_caching()
-        _stamp_cache(disp)
+        _stamp_cache(_lean_loading(disp))
     return disp
 
 

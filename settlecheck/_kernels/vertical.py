@@ -193,7 +193,9 @@ def simulate_kernel(lanes, vehicle, rail, girders, supports, excitation, motion,
     n_fast_win = (n - 2) // (2 * rail.elements_per_bay) + 1
     n_fast_total = girders.fast_girder.shape[0]
     nm = newmark_coefficients(dt, rail.gamma, rail.beta)
-    layered = supports.n_masses.shape[0] > 0 and supports.n_masses.max() > 0
+    layered = False  # a loop, not n_masses.max(): numba's array reductions would load scipy.linalg with the kernel
+    for i in range(supports.n_masses.shape[0]):
+        layered = layered or supports.n_masses[i] > 0
     work = vertical_work(lanes, vehicle, rail, girders, n_fast_win)
     seats, rs, factor = work.seats, state.rail, rail.factor
     # the stages called every step take only the arrays they use (views of the work arrays)

@@ -246,7 +246,9 @@ class LineContext:
 
         ``realization=None`` gives the smooth track (no random irregularity).
         """
-        z = self.defect_profile + settlement * self.unit_rail_deformation
+        z = self.defect_profile
+        if settlement != 0.0:  # without settlement the mapping is not needed (nor scipy, docs/performance.md)
+            z = z + settlement * self.unit_rail_deformation
         if realization is not None:
             sample = self.irregularity(realization)
             if sample is not None:

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from settlecheck.model.geometry import LineGeometry, girder_displacement
 from settlecheck.model.rail import element_stiffness
@@ -87,7 +86,11 @@ def fastener_forces(dom: RailDomain, z_b: np.ndarray, k_p, ei: float) -> np.ndar
     ``k_p`` [N/m] is one stiffness for every rail seat or an array with one per rail seat (the static series
     stiffness of each support stack, :func:`series_stiffness`). With K = diag(k_p) the system is solved in the
     symmetric form (K^-1 + A) F = Z_b (Cholesky: A is SPD); for one stiffness both forms are the same system.
+    The system is ill-conditioned (condition number about 1e8 on the samples), so its solver is kept: another
+    algorithm moves the results by about 1e-9 relative.
     """
+    import scipy.linalg  # here, not at the top: a run without settlement needs no scipy (docs/performance.md)
+
     xs = dom.x_fasteners - dom.x_left
     a = influence(xs, xs, dom.length, ei)
     if np.ndim(k_p) == 0:
@@ -178,6 +181,8 @@ def rail_deformation_fe(
                 ab[3 - d, dof + d] = 0.0
         ab[3, dof] = 1.0
         rhs[dof] = 0.0
+    import scipy.linalg  # the verification's FE solution only: a run needs no scipy
+
     u = scipy.linalg.solveh_banded(ab, rhs)
     return x_nodes, u[0::2]
 

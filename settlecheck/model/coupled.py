@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from settlecheck.config.project import AnalysisSpec
 from settlecheck.model import kernel_records as kr
@@ -152,13 +151,12 @@ def response_columns(eff: np.ndarray, epb: int, n_bays: int) -> tuple[np.ndarray
     DOF 2e + k of an element of type t) [m/N, rad/N] and ``half`` [DOFs].
     """
     n = eff.shape[1]
-    ab = railmod.to_scipy_upper(eff)
     e_ref = (n_bays // 2) * epb
     rhs = np.zeros((n, 4 * epb))
     for t in range(epb):
         for k in range(4):
             rhs[2 * (e_ref + t) + k, 4 * t + k] = 1.0
-    full = scipy.linalg.solveh_banded(ab, rhs).T.reshape(epb, 4, n)
+    full = railmod.solve_banded_spd(eff, rhs).T.reshape(epb, 4, n)
     peak = np.abs(full).max()
     centre = 2 * e_ref
     far = np.nonzero(np.abs(full).max(axis=(0, 1)) > RESPONSE_TOLERANCE * peak)[0]
@@ -245,7 +243,7 @@ def static_rail(
     shp = np.stack([railmod.hermite(x, le) for x in p - e])
     idx = 2 * e[:, None] + np.arange(4)[None, :]
     np.add.at(f, idx, shp * np.asarray(loads)[:, None])
-    u = scipy.linalg.solveh_banded(railmod.to_scipy_upper(band), f)
+    u = railmod.solve_banded_spd(band, f)
     return u, np.einsum("wk,wk->w", shp, u[idx])
 
 

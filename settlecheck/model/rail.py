@@ -16,6 +16,7 @@ DOI 10.1007/978-981-32-9283-3.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -127,6 +128,60 @@ def to_scipy_upper(band: np.ndarray) -> np.ndarray:
     for d in range(u + 1):
         ab[u - d, d:] = band[d, : band.shape[1] - d]
     return ab
+
+
+def banded_cholesky(band: np.ndarray) -> list[list[float]]:
+    """Cholesky factor A = U^T U of a symmetric positive definite banded matrix ``band[d, i] = A[i, i + d]``.
+
+    Returns ``u[d][i] = U[i, i + d]`` (lists: the factor of a rail window, half-bandwidth 3, is a few thousand
+    scalar updates, which plain Python floats do faster than numpy element access). The order of operations is
+    that of LAPACK's unblocked band factor (``dpbtf2``: a reciprocal pivot, then the rank-one update of the
+    trailing band). Raises ``numpy.linalg.LinAlgError`` naming the row where the matrix is not positive
+    definite."""
+    n, w = band.shape[1], band.shape[0] - 1
+    a = [row.tolist() for row in band]
+    diag = a[0]
+    for j in range(n):
+        ajj = diag[j]
+        if not ajj > 0.0:  # also NaN
+            raise np.linalg.LinAlgError(f"banded matrix not positive definite at row {j} (pivot {ajj!r})")
+        ajj = math.sqrt(ajj)
+        diag[j] = ajj
+        inv = 1.0 / ajj
+        kn = min(w, n - 1 - j)
+        x = [a[p][j] * inv for p in range(1, kn + 1)]
+        for p in range(1, kn + 1):
+            a[p][j] = xp = x[p - 1]
+            for q in range(p, kn + 1):
+                a[q - p][j + p] -= xp * x[q - 1]
+    return a
+
+
+def banded_cholesky_solve(u: list[list[float]], rhs: np.ndarray) -> np.ndarray:
+    """Solve U^T U x = rhs with the factor of :func:`banded_cholesky`; ``rhs`` (n,) or (n, m), units of the
+    system (x has the units of rhs divided by those of A)."""
+    rhs = np.asarray(rhs, dtype=float)
+    cols = rhs.reshape(rhs.shape[0], -1).T.tolist()
+    n, w = len(u[0]), len(u) - 1
+    diag = u[0]
+    for y in cols:
+        for i in range(n):  # U^T y = f
+            s = y[i]
+            for p in range(1, min(w, i) + 1):
+                s -= u[p][i - p] * y[i - p]
+            y[i] = s / diag[i]
+        for i in range(n - 1, -1, -1):  # U x = y
+            s = y[i]
+            for p in range(1, min(w, n - 1 - i) + 1):
+                s -= u[p][i] * y[i + p]
+            y[i] = s / diag[i]
+    return np.array(cols).T.reshape(rhs.shape)
+
+
+def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve A x = rhs for a symmetric positive definite banded A (``band[d, i] = A[i, i + d]``) by
+    :func:`banded_cholesky`; numpy only, so a run needs no scipy (start-up, docs/performance.md)."""
+    return banded_cholesky_solve(banded_cholesky(band), rhs)
 
 
 def hermite(xi: float, le: float) -> np.ndarray:
