@@ -522,15 +522,15 @@ def simulate(project, train, speed_kmh, settlement_mm, realization, line_name, o
     rp = _load(project)
     _step_note(preflight(rp, force=True))  # data files, profile coverage, numerics; one run: no study-size limit
     _check_outputs(project, "simulate", outdir)
-    figures = _preload("settlecheck.report.figures")  # matplotlib loads while the compiled kernel runs
+    figure = _FigureProcess.start()  # matplotlib loads on the other core while the kernel loads and runs
     try:
         case = api.simulation_case(rp, train, speed_kmh, settlement_mm, realization, line_name)
     except InputError as exc:  # name the command-line option instead of the API argument
         raise InputError("<command line>", _SIMULATE_OPTIONS.get(exc.key, exc.key), exc.message) from None
     res = api.simulate(rp, train, speed_kmh, settlement_mm, realization, case.line)
-    figures.join()
+    svg = figure.render(res, case.label)  # drawn there while the NPZ and CSV are written here
     zone = api.evaluation_zone_of(rp, case.line)
-    paths = write_simulation(res, case, Path(outdir))
+    paths = write_simulation(res, case, Path(outdir), svg=svg)
     s = api.indices(rp, res, case.line)
     click.echo(f"case: {case.label}")
     click.echo(f"evaluation zone: {zone[0]:.1f} .. {zone[1]:.1f} m")
@@ -567,6 +567,74 @@ def bench(quick):
     from settlecheck.bench import run_benchmark
 
     run_benchmark(repeats=1 if quick else 3, echo=click.echo)
+
+
+class _FigureProcess:
+    """The time-history figure of ``simulate`` drawn in a forked process (docs/performance.md, 'Start-up').
+
+    Started before the simulation, the child imports matplotlib and the figure code (about 0.4 s of CPU) on the
+    other core while this process loads the compiled kernel and runs it; it then draws the figure from the
+    result (pickled through a pipe) while this process writes the NPZ and CSV files. The figure is the one
+    :func:`settlecheck.report.figures.time_histories` draws here (same code, same matplotlib state); where
+    the platform cannot fork, or the child fails to start, it is drawn here, with matplotlib imported in a
+    background thread while the kernel runs. A failure in the child is raised here with its traceback."""
+
+    def __init__(self, conn=None, proc=None, thread=None):
+        self._conn, self._proc, self._thread = conn, proc, thread
+
+    @classmethod
+    def start(cls) -> _FigureProcess:
+        import multiprocessing
+
+        if "fork" not in multiprocessing.get_all_start_methods():
+            return cls(thread=_preload("settlecheck.report.figures"))
+        ctx = multiprocessing.get_context("fork")
+        try:
+            conn, child = ctx.Pipe()
+            proc = ctx.Process(target=_figure_child, args=(child,), name="settlecheck figure", daemon=True)
+            proc.start()
+        except OSError:  # no process to spare: draw it here
+            return cls(thread=_preload("settlecheck.report.figures"))
+        child.close()
+        return cls(conn=conn, proc=proc)
+
+    def render(self, res, label: str):
+        """Hand the result to the child (returns at once); returns a function that gives the SVG text."""
+        if self._conn is None:
+            from settlecheck.report import figures
+
+            self._thread.join()
+            return lambda: figures.time_histories(res, label)
+        self._conn.send((res, label))
+        return self._result
+
+    def _result(self) -> str:
+        try:
+            ok, payload = self._conn.recv()
+        except EOFError:
+            raise RuntimeError(f"the figure process ended without a figure (exit code {self._proc.exitcode})") from None
+        finally:
+            self._proc.join()
+        if not ok:
+            raise RuntimeError(f"drawing the time-history figure failed in its process:\n{payload}")
+        return payload
+
+
+def _figure_child(conn) -> None:
+    """The figure process of :class:`_FigureProcess`: import, receive (result, label), send the SVG text."""
+    import traceback
+
+    try:
+        from settlecheck.report import figures
+
+        res, label = conn.recv()
+        conn.send((True, figures.time_histories(res, label)))
+    except EOFError:  # the command stopped before its simulation ended
+        pass
+    except BaseException:  # noqa: BLE001 - sent to the parent, which raises it
+        conn.send((False, traceback.format_exc()))
+    finally:
+        conn.close()
 
 
 def _preload(module: str):

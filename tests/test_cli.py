@@ -97,3 +97,41 @@ def test_cache_clear(tmp_path, quick):
     r = CliRunner().invoke(main, ["cache", "clear", str(f)])
     assert r.exit_code == 0 and "removed 1" in r.output
     assert (tmp_path / ".settlecheck-cache" / "ab" / "abc.json").exists()
+
+
+def _fake_result():
+    from types import SimpleNamespace
+
+    t = np.linspace(0.0, 2.0, 801)
+    wave = np.sin(7.0 * t)
+    return SimpleNamespace(
+        t=t,
+        carbody_acc=np.stack([np.stack([wave, 0.5 * wave, -wave], axis=1)] * 2, axis=1),
+        wheel_force=6.5e4 + 1e3 * np.stack([wave, -wave, wave, 0.2 * wave], axis=1),
+        static_load=np.full(4, 6.5e4),
+        girder_disp=-1e-4 * np.stack([wave**2, 0.5 * wave**2], axis=1),
+    )
+
+
+def test_figure_process_draws_the_figure_of_the_figure_function(monkeypatch):
+    """simulate draws its figure in a forked process (docs/performance.md): the same SVG as drawn in this
+    process, the same where it cannot fork (a thread imports matplotlib), and a failure there is raised here."""
+    from settlecheck import cli
+    from settlecheck.report import figures
+
+    res = _fake_result()
+    here = figures.time_histories(res, "a fake run")
+    assert cli._FigureProcess.start().render(res, "a fake run")() == here
+    import multiprocessing
+
+    with monkeypatch.context() as m:
+        m.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+        proc = cli._FigureProcess.start()
+        assert proc._conn is None and proc.render(res, "a fake run")() == here
+
+    def broken(res, title):
+        raise ValueError("no figure today")
+
+    monkeypatch.setattr(figures, "time_histories", broken)
+    with pytest.raises(RuntimeError, match="no figure today"):
+        cli._FigureProcess.start().render(res, "a fake run")()

@@ -97,10 +97,10 @@ def time_history_columns(res: SimulationResult) -> tuple[np.ndarray, list[str]]:
     return np.column_stack(cols), names
 
 
-def write_simulation(res: SimulationResult, case: Case, outdir: Path) -> list[Path]:
+def write_simulation(res: SimulationResult, case: Case, outdir: Path, svg=None) -> list[Path]:
     """Write the time histories of one run as ``sim_<tag>.npz`` (SI), ``.csv`` (units in the header) and
-    ``.svg``; returns the paths."""
-    from settlecheck.report import figures
+    ``.svg``; returns the paths. ``svg``: a function returning the figure's SVG text, called after the NPZ and
+    CSV are written (the command line draws it in another process meanwhile); None draws it here."""
 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -132,7 +132,13 @@ def write_simulation(res: SimulationResult, case: Case, outdir: Path) -> list[Pa
     cols, names = time_history_columns(res)
     with atomic_path(stem.with_suffix(".csv")) as tmp:
         np.savetxt(tmp, cols, delimiter=",", header=",".join(names), comments="", fmt="%.6g")
-    write_text_atomic(stem.with_suffix(".svg"), figures.time_histories(res, case.label))
+    if svg is None:
+        from settlecheck.report import figures
+
+        text = figures.time_histories(res, case.label)
+    else:
+        text = svg()
+    write_text_atomic(stem.with_suffix(".svg"), text)
     return [stem.with_suffix(s) for s in (".csv", ".npz", ".svg")]
 
 
