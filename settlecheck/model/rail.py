@@ -131,50 +131,56 @@ def to_scipy_upper(band: np.ndarray) -> np.ndarray:
 
 
 def banded_cholesky(band: np.ndarray) -> list[list[float]]:
-    """Cholesky factor A = U^T U of a symmetric positive definite banded matrix ``band[d, i] = A[i, i + d]``.
+    """Cholesky factor A = U^T U of a symmetric positive definite banded matrix of half-bandwidth 3,
+    ``band[d, i] = A[i, i + d]`` (the rail window's storage).
 
-    Returns ``u[d][i] = U[i, i + d]`` (lists: the factor of a rail window, half-bandwidth 3, is a few thousand
-    scalar updates, which plain Python floats do faster than numpy element access). The order of operations is
+    Returns ``u[d][i] = U[i, i + d]`` (lists: the factor is a few thousand scalar updates, which plain Python
+    floats do faster than numpy element access), padded with three zero columns. The order of operations is
     that of LAPACK's unblocked band factor (``dpbtf2``: a reciprocal pivot, then the rank-one update of the
     trailing band). Raises ``numpy.linalg.LinAlgError`` naming the row where the matrix is not positive
     definite."""
-    n, w = band.shape[1], band.shape[0] - 1
-    a = [row.tolist() for row in band]
-    diag = a[0]
+    if band.shape[0] != HALF_BANDWIDTH + 1:
+        raise ValueError(f"banded_cholesky: half-bandwidth {band.shape[0] - 1}, expected {HALF_BANDWIDTH}")
+    n = band.shape[1]
+    a0, a1, a2, a3 = ([*row[: n - d].tolist(), *([0.0] * (d + 3))] for d, row in enumerate(band))
     for j in range(n):
-        ajj = diag[j]
+        ajj = a0[j]
         if not ajj > 0.0:  # also NaN
             raise np.linalg.LinAlgError(f"banded matrix not positive definite at row {j} (pivot {ajj!r})")
         ajj = math.sqrt(ajj)
-        diag[j] = ajj
+        a0[j] = ajj
         inv = 1.0 / ajj
-        kn = min(w, n - 1 - j)
-        x = [a[p][j] * inv for p in range(1, kn + 1)]
-        for p in range(1, kn + 1):
-            a[p][j] = xp = x[p - 1]
-            for q in range(p, kn + 1):
-                a[q - p][j + p] -= xp * x[q - 1]
-    return a
+        a1[j] = x1 = a1[j] * inv  # zero beyond the matrix: the updates below then change nothing there
+        a2[j] = x2 = a2[j] * inv
+        a3[j] = x3 = a3[j] * inv
+        a0[j + 1] -= x1 * x1
+        a1[j + 1] -= x1 * x2
+        a2[j + 1] -= x1 * x3
+        a0[j + 2] -= x2 * x2
+        a1[j + 2] -= x2 * x3
+        a0[j + 3] -= x3 * x3
+    return [a0, a1, a2, a3]
 
 
 def banded_cholesky_solve(u: list[list[float]], rhs: np.ndarray) -> np.ndarray:
     """Solve U^T U x = rhs with the factor of :func:`banded_cholesky`; ``rhs`` (n,) or (n, m), units of the
     system (x has the units of rhs divided by those of A)."""
     rhs = np.asarray(rhs, dtype=float)
-    cols = rhs.reshape(rhs.shape[0], -1).T.tolist()
-    n, w = len(u[0]), len(u) - 1
-    diag = u[0]
-    for y in cols:
-        for i in range(n):  # U^T y = f
-            s = y[i]
-            for p in range(1, min(w, i) + 1):
-                s -= u[p][i - p] * y[i - p]
-            y[i] = s / diag[i]
-        for i in range(n - 1, -1, -1):  # U x = y
-            s = y[i]
-            for p in range(1, min(w, n - 1 - i) + 1):
-                s -= u[p][i] * y[i + p]
-            y[i] = s / diag[i]
+    n = rhs.shape[0]
+    d, u1, u2, u3 = (row[:n] for row in u)
+    pad = [0.0, 0.0, 0.0]
+    f1, f2, f3 = pad[:1] + u1[: n - 1], pad[:2] + u2[: n - 2], pad + u3[: n - 3]  # U[i-p, i] on row i
+    cols = []
+    for f in rhs.reshape(n, -1).T.tolist():
+        y, y1, y2, y3 = [], 0.0, 0.0, 0.0
+        for fi, di, c1, c2, c3 in zip(f, d, f1, f2, f3):  # U^T y = f
+            y3, y2, y1 = y2, y1, (fi - c1 * y1 - c2 * y2 - c3 * y3) / di
+            y.append(y1)
+        x, x1, x2, x3 = [], 0.0, 0.0, 0.0
+        for yi, di, c1, c2, c3 in zip(reversed(y), reversed(d), reversed(u1), reversed(u2), reversed(u3)):  # U x = y
+            x3, x2, x1 = x2, x1, (yi - c1 * x1 - c2 * x2 - c3 * x3) / di
+            x.append(x1)
+        cols.append(x[::-1])
     return np.array(cols).T.reshape(rhs.shape)
 
 
