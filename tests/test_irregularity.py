@@ -189,3 +189,20 @@ def test_target_rms_quadrature_matches_adaptive_quadrature_on_every_shipped_spec
                 )
             )
             assert irr.target_rms(sp, band) == pytest.approx(ref, rel=1e-12), (path.stem, band)
+
+
+@pytest.mark.parametrize("n,dx", [(5000, 0.25), (4097, 0.25), (3001, 0.5), (700, 1.0), (333, 2.0)])
+def test_welch_psd_is_scipys_welch(n, dx):
+    """The numpy Welch estimate (no scipy.signal import at start-up) against scipy.signal.welch's defaults:
+    even and odd segments, several segments and a sample shorter than one segment."""
+    import scipy.signal
+
+    from settlecheck.excitation.irregularity import ProfileSample, welch_psd
+
+    z = 1e-3 * np.cumsum(np.random.default_rng(n).standard_normal(n)) * np.sqrt(dx)
+    sample = ProfileSample(0.0, dx, z, float("nan"), float("nan"), (0,))
+    f, s = welch_psd(sample)
+    f_ref, s_ref = scipy.signal.welch(z, fs=1.0 / dx, nperseg=min(n, int(512.0 / dx)), detrend="constant")
+    np.testing.assert_allclose(f, f_ref, rtol=1e-14, atol=0)
+    np.testing.assert_allclose(s, s_ref, rtol=0, atol=1e-12 * s_ref.max())
+    assert np.all(np.abs(s - s_ref) <= 1e-12 * s_ref)  # relative on every line

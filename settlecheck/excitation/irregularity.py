@@ -404,9 +404,20 @@ def _parse_rows(path: Path, text: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def welch_psd(sample: ProfileSample, segment_m: float = 512.0) -> tuple[np.ndarray, np.ndarray]:
-    """Welch estimate of the one-sided PSD of a sample: f [1/m], S [m^2/(1/m)]."""
-    import scipy.signal
+    """Welch estimate of the one-sided PSD of a sample: f [1/m], S [m^2/(1/m)].
 
-    nper = min(len(sample.z), int(segment_m / sample.dx))
-    f, s = scipy.signal.welch(sample.z, fs=1.0 / sample.dx, nperseg=nper, detrend="constant")
-    return f, s
+    Segments of ``segment_m`` [m] (at most the sample) overlapping by half, each less its mean and under a
+    periodic Hann window; density scaling 1 / (fs sum w^2), the non-DC (and non-Nyquist) lines doubled, the
+    segments averaged: ``scipy.signal.welch``'s defaults, in numpy (importing scipy.signal takes 0.7 s of CPU;
+    ``tests/test_irregularity.py`` checks it against scipy to 1e-12)."""
+    z = np.asarray(sample.z, dtype=float)
+    fs = 1.0 / sample.dx
+    nper = min(len(z), int(segment_m / sample.dx))
+    step = nper - nper // 2
+    n_seg = (len(z) - nper) // step + 1
+    seg = z[np.arange(nper)[None, :] + step * np.arange(n_seg)[:, None]]
+    seg = seg - seg.mean(axis=1, keepdims=True)
+    w = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nper) / nper)
+    spec = np.abs(np.fft.rfft(seg * w, axis=1)) ** 2 / (fs * np.sum(w * w))
+    spec[:, 1 : None if nper % 2 else -1] *= 2.0
+    return np.fft.rfftfreq(nper, 1.0 / fs), spec.mean(axis=0)

@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
-from settlecheck.excitation.irregularity import psd
+from settlecheck.excitation.irregularity import psd, welch_psd
 from settlecheck.units import to_kn, to_mm, to_mm2
 
 WIDTH_IN = 7.0
@@ -215,8 +215,6 @@ def deformation_profiles(line: dict, settlements_mm, title: str) -> str:
 @_styled
 def irregularity_sample(sample, spectrum, band_m, title: str) -> str:
     """Irregularity sample (top) and its Welch PSD against the target spectrum (bottom) (Fig. 5)."""
-    import scipy.signal
-
     fig, axes = _grid(2, 1, 1.9)
     ax1, ax2 = axes[:, 0]
     xd, zd = decimate(sample.x, to_mm(sample.z), _buckets())
@@ -224,8 +222,7 @@ def irregularity_sample(sample, spectrum, band_m, title: str) -> str:
     ax1.set_xlabel("x [m]")
     ax1.set_ylabel("vertical profile [mm]")
     ax1.set_title(title)
-    nper = min(len(sample.z), int(512 / sample.dx))
-    f, s = scipy.signal.welch(sample.z, fs=1 / sample.dx, nperseg=nper)
+    f, s = welch_psd(sample)  # 512 m segments
     band = (f >= 1 / band_m[1]) & (f <= 1 / band_m[0])
     fb, sb = f[band], to_mm2(s[band])
     if len(fb) > 2 * _buckets():  # log-spaced buckets: equal width on the log axis
