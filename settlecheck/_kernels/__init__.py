@@ -25,11 +25,8 @@ JIT_OPTIONS = dict(nogil=True, error_model="numpy", boundscheck=False, fastmath=
 """The JIT policy: no GIL, numpy error model, bounds checks off, and only the ``contract`` fast-math flag (fused
 multiply-add; no reassociation, so results stay deterministic)."""
 
-
-def jit(fn):
-    """Compile a kernel with :data:`JIT_OPTIONS` (cached; loaded by :func:`_lean_loading`)."""
-    return _lean_loading(numba.njit(cache=True, **JIT_OPTIONS)(fn))
-
+jit = numba.njit(cache=True, **JIT_OPTIONS)
+"""Compile a kernel with :data:`JIT_OPTIONS`."""
 
 STATUS_OK = 0
 STATUS_NON_FINITE = 1
