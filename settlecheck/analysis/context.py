@@ -246,7 +246,7 @@ class LineContext:
 
         ``realization=None`` gives the smooth track (no random irregularity).
         """
-        z = self.defect_profile
+        z = self.defect_profile.copy()  # a new array, as with a settlement: callers may write into it
         if settlement != 0.0:  # without settlement the mapping is not needed (nor scipy, docs/performance.md)
             z = z + settlement * self.unit_rail_deformation
         if realization is not None:
