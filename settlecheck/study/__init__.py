@@ -6,36 +6,32 @@ package re-exports the names the command line, the API, the monitoring, the test
 """
 
 from settlecheck.study.assemble import (
-    BLOCKING_VALIDITY,
     assemble,
-    cache_dir_of,
     characteristic_rows,
-    classification_rows,
-    companion_ids,
-    critical_rows,
-    design_check,
     envelope_group,
     governing_case,
-    governing_time_history,
-    identical_inputs,
     irregularity_checks,
-    limit_verification_summary,
-    load_case_notes,
     measuring_point_rows,
     not_evaluable_flags,
     record_rows,
-    refinement_checks,
-    run_study,
-    settlement_measure,
-    speed_check,
-    static_checks,
     timestamp,
-    train_load_cases,
     validity_flags,
-    verdict,
-    verdict_notes,
     without_not_evaluable,
 )
+from settlecheck.study.histories import governing_time_history
+from settlecheck.study.load_cases import load_case_notes, train_load_cases
+from settlecheck.study.refinement import refinement_checks
+from settlecheck.study.run import cache_dir_of, identical_inputs, limit_verification_summary, run_study, speed_check
+from settlecheck.study.verdict import (
+    BLOCKING_VALIDITY,
+    classification_rows,
+    design_check,
+    settlement_measure,
+    static_checks,
+    verdict,
+    verdict_notes,
+)
+from settlecheck.study.verification import companion_ids, critical_rows
 
 __all__ = [
     "BLOCKING_VALIDITY",
