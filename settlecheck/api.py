@@ -239,14 +239,19 @@ def write_results(study: StudyResult, outdir: str | Path) -> Path:
         The results.json file.
     """
     from settlecheck.report import files
+    from settlecheck.study.report_data import with_governing_runs
 
     with one_blas_thread():  # as the study: the same rounding in its late computations (excitation, histories)
-        files.write_results(study, Path(outdir))
+        files.write_results(with_governing_runs(study), Path(outdir))
     return Path(outdir) / "results.json"
 
 
 def write_report(study: StudyResult, outdir: str | Path, pdf: bool | None = None) -> ReportFiles:
     """Write report.html, report.pdf (optional), results.json and the governing time histories.
+
+    The study computes what the report shows beyond results.json first
+    (:func:`settlecheck.study.report_data.with_report_data`: the governing runs, channels, refinement runs and
+    natural frequencies, from its result cache when there); the report only formats it.
 
     Parameters
     ----------
@@ -263,9 +268,10 @@ def write_report(study: StudyResult, outdir: str | Path, pdf: bool | None = None
         The paths written and, if the PDF could not be written, why.
     """
     from settlecheck.report import files
+    from settlecheck.study.report_data import with_report_data
 
     with one_blas_thread():  # as the study: the same rounding in its late computations (excitation, histories)
-        return files.write_report(study, Path(outdir), pdf=pdf)
+        return files.write_report(with_report_data(study), Path(outdir), pdf=pdf)
 
 
 def reproduce(results: str | Path, run=None):

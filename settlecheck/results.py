@@ -7,6 +7,7 @@ Frozen dataclasses in SI units (settlements [m], speeds [m/s], index values [SI]
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -1317,6 +1318,12 @@ class StudyResult:
     transition: Any = None
     """:class:`settlecheck.rules.transition.TransitionResult`: the runs across the track-section boundaries, the
     static transition rules and the critical embankment settlement (None without track sections)."""
+    governing_runs: Any = field(default=None, compare=False, repr=False)
+    """Tuple of :class:`settlecheck.study.histories.GoverningRun`: the full run of every train's governing case
+    (None until :func:`settlecheck.study.report_data.with_governing_runs`; not serialised)."""
+    report: Any = field(default=None, compare=False, repr=False)
+    """:class:`settlecheck.study.report_data.ReportData`: what the report shows beyond results.json (None until
+    :func:`settlecheck.study.report_data.with_report_data`; not serialised)."""
 
     @property
     def dynamic_threshold(self) -> GoverningCase:
@@ -1335,9 +1342,10 @@ class StudyResult:
         """The verdict of ``settlecheck check`` (every rule passes, threshold meets the target)."""
         return self.design_check.passed
 
-    @property
+    @functools.cached_property
     def results(self) -> dict:
-        """The results.json dictionary (:meth:`to_json`)."""
+        """The results.json dictionary (:meth:`to_json`), built once per result object and shared: read it, do not
+        modify it (:meth:`to_json` gives a fresh copy)."""
         return self.to_json()
 
     def rule(self, rule_id: str) -> ActiveRule:

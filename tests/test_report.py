@@ -396,3 +396,80 @@ def test_unchanged_report_is_copied_from_the_report_cache(report_dir, tmp_path, 
     for name in ("report.html", "report.pdf", "governing_CRH380A.npz"):
         assert (again / name).read_bytes() == (first / name).read_bytes(), name
     assert json.loads((again / "results.json").read_text())["execution"]["from_cache"] >= 1
+
+
+SIMULATION_ENTRY_POINTS = {
+    "settlecheck.analysis.cases": ("run_case", "run_cases", "run_spatial_case"),
+    "settlecheck.analysis.simulate": ("run", "run_lanes"),
+    "settlecheck.analysis.spatial_simulate": ("run_spatial",),
+}
+"""Every function through which settlecheck simulates (the case runners and the kernel drivers)."""
+DERIVATIONS = {
+    "settlecheck.analysis.indices": "*",
+    "settlecheck.model.girder": ("girder_modes",),
+    "settlecheck.model.vehicle": ("half_car",),
+    "settlecheck.study.modes": ("damped_modes", "car_body_modes", "girder_frequency_rows", "vehicle_frequency_rows"),
+    "settlecheck.study.channels": "*",
+    "settlecheck.study.histories": "*",
+    "settlecheck.study.refinement": "*",
+    "settlecheck.study.report_data": ("report_data", "governing_runs"),
+    "settlecheck.rules.evaluate": ("active_rules",),
+}
+"""The index functions, the eigen-analysis and the study's report-data steps."""
+
+
+def _forbid(monkeypatch, targets: dict) -> int:
+    """Replace every function of ``targets`` ({module: names or "*" for its public functions}) wherever a loaded
+    settlecheck module holds it by name, by one that raises; returns the number of bindings replaced."""
+    import importlib
+    import types
+
+    forbidden = {}
+    for mod, names in targets.items():
+        m = importlib.import_module(mod)
+        if names == "*":
+            names = [n for n, f in vars(m).items() if isinstance(f, types.FunctionType) and f.__module__ == mod]
+        forbidden |= {id(getattr(m, n)): f"{mod}.{n}" for n in names if not n.startswith("_")}
+
+    def raiser(name):
+        def call(*args, **kwargs):
+            raise AssertionError(f"the report called {name}")
+
+        return call
+
+    count = 0
+    for name, m in list(sys.modules.items()):
+        if name.split(".")[0] != "settlecheck" or m is None:
+            continue
+        for attr, f in list(vars(m).items()):
+            if id(f) in forbidden and callable(f):
+                monkeypatch.setattr(m, attr, raiser(forbidden[id(f)]))
+                count += 1
+    return count
+
+
+def test_report_of_a_finished_study_only_reads(report_dir, monkeypatch):
+    """The study computes what the report shows (governing runs and channels, refinement runs, natural
+    frequencies), cached with it: the quick sample's study from the cache with its report data needs no simulation,
+    and its report renders with every simulation entry point, index function and eigen-analysis replaced by one
+    that raises - the same report.html as the command line wrote, apart from the cache statistics."""
+    import settlecheck
+    from settlecheck.analysis.threads import one_blas_thread
+    from settlecheck.report.context import build_context
+    from settlecheck.report.render import render_html
+    from settlecheck.study import with_report_data
+
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    rp = settlecheck.load_project(report_dir / "quick.toml")
+    assert _forbid(monkeypatch, SIMULATION_ENTRY_POINTS) >= 6
+    study = with_report_data(settlecheck.run_study(rp, jobs=1, progress=False))  # every run from the cache
+    assert study.report.history is not None and len(study.report.refinement) == 3
+    assert study.report.girder_frequencies and study.report.vehicle_frequencies
+    assert _forbid(monkeypatch, DERIVATIONS) >= 20
+    with one_blas_thread():  # as settlecheck.write_report: the excitation figures' rounding
+        html = render_html(build_context(study))
+    written = (report_dir / "out" / "report.html").read_text()
+    # the report cites the typed channel and the refinement rows, and otherwise equals the first report
+    assert study.report.history.channel in html and "Time-step halving and element refinement" in html
+    strip = re.compile(r'<td class="l" id="cache-reuse">[^<]*</td>')  # the cache statistics of this invocation
+    assert strip.sub("", html) == strip.sub("", written)

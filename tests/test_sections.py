@@ -1,4 +1,5 @@
-"""Report sections from the resolved project: natural frequencies against closed forms, parameter tables."""
+"""Natural frequencies of the study (settlecheck.study.modes) against closed forms; report sections from the resolved
+project: parameter tables, load cases."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 from settlecheck.config import library
 from settlecheck.config.project import load_project
 from settlecheck.report import sections
+from settlecheck.study import modes
 
 
 def _car(**changes):
@@ -22,7 +24,7 @@ def test_bounce_and_pitch_of_a_rigid_bogie_car_match_the_closed_form():
     """Rigid primary suspension: the car body rests on two air springs per side of the half car, so
     f_bounce = sqrt(4 k_sz / M_c) / (2 pi) and f_pitch = sqrt(4 k_sz l_c^2 / J_c) / (2 pi)."""
     car = _car(primary_stiffness=1e11, secondary_damping=0.0, primary_damping=0.0)
-    md = sections.car_body_modes(car)
+    md = modes.car_body_modes(car)
     k, mc, jc, lc = car.secondary_stiffness, car.car_body_mass, car.car_body_pitch_inertia, car.half_bogie_spacing
     assert md["bounce"].frequency_hz == pytest.approx(math.sqrt(4 * k / mc) / (2 * math.pi), rel=1e-4)
     assert md["pitch"].frequency_hz == pytest.approx(math.sqrt(4 * k * lc**2 / jc) / (2 * math.pi), rel=1e-4)
@@ -32,7 +34,7 @@ def test_bounce_and_pitch_of_a_rigid_bogie_car_match_the_closed_form():
 def test_damping_ratio_of_the_bounce_mode_matches_the_closed_form():
     """Rigid bogies, air-spring damping c_sz: zeta = 2 c_sz / (2 sqrt(2 k_sz M_c / 2)) = c_sz / sqrt(k_sz M_c)."""
     car = _car(primary_stiffness=1e11, primary_damping=0.0)
-    md = sections.car_body_modes(car)
+    md = modes.car_body_modes(car)
     k, c, mc = car.secondary_stiffness, car.secondary_damping, car.car_body_mass
     zeta = c / math.sqrt(k * mc)
     assert 0 < zeta < 1
@@ -45,7 +47,7 @@ def test_flexible_primary_suspension_lowers_the_bounce_frequency():
     """Springs in series: the real car's bounce lies below the rigid-bogie value and above the series bound
     sqrt(4 k_e / M_c) / (2 pi), 1/k_e = 1/k_sz + 1/(2 k_pz) (two axle boxes per bogie side)."""
     car = _car(primary_damping=0.0, secondary_damping=0.0)
-    f = sections.car_body_modes(car)["bounce"].frequency_hz
+    f = modes.car_body_modes(car)["bounce"].frequency_hz
     k, kp, mc = car.secondary_stiffness, car.primary_stiffness, car.car_body_mass
     rigid = math.sqrt(4 * k / mc) / (2 * math.pi)
     ke = 1 / (1 / k + 1 / (2 * kp))
@@ -55,22 +57,22 @@ def test_flexible_primary_suspension_lowers_the_bounce_frequency():
 
 def test_damped_modes_of_a_single_oscillator():
     m, k, c = 2.0, 800.0, 8.0
-    (md,) = sections.damped_modes(np.array([m]), np.array([[c]]), np.array([[k]]))
+    (md,) = modes.damped_modes(np.array([m]), np.array([[c]]), np.array([[k]]))
     assert md.frequency_hz == pytest.approx(math.sqrt(k / m) / (2 * math.pi), rel=1e-12)
     assert md.damping_ratio == pytest.approx(c / (2 * math.sqrt(k * m)), rel=1e-12)
 
 
 def test_girder_first_frequency_matches_the_beam_formula(wuhan):
     rp = load_project(wuhan)
-    rows = sections.girder_frequency_rows(rp)
-    assert {r["id"] for r in rows} == {"pc_box_24m", "pc_box_32m"}
+    rows = modes.girder_frequency_rows(rp)
+    assert {r.id for r in rows} == {"pc_box_24m", "pc_box_32m"}
     for r in rows:
-        g = library.load("girders", r["id"])
+        g = library.load("girders", r.id)
         f1 = math.pi / (2 * g.span**2) * math.sqrt(g.bending_stiffness / g.mass_per_length)
-        assert r["frequencies_hz"][0] == pytest.approx(f1, rel=1e-12)
-        assert r["frequencies_hz"][1] == pytest.approx(4 * f1, rel=1e-12)  # f_n = n^2 f_1
-        assert len(r["frequencies_hz"]) == g.modes
-        assert r["frequencies_hz"][0] == pytest.approx(r["stored_f1_hz"], rel=0.01)  # data sheet value
+        assert r.frequencies_hz[0] == pytest.approx(f1, rel=1e-12)
+        assert r.frequencies_hz[1] == pytest.approx(4 * f1, rel=1e-12)  # f_n = n^2 f_1
+        assert len(r.frequencies_hz) == g.modes
+        assert r.frequencies_hz[0] == pytest.approx(r.stored_f1_hz, rel=0.01)  # data sheet value
 
 
 def test_vehicle_tables_show_the_values_and_sources(wuhan):
@@ -82,11 +84,11 @@ def test_vehicle_tables_show_the_values_and_sources(wuhan):
     mass = next(r for r in t["rows"] if r["label"].startswith("car-body mass"))
     assert mass["values"] == [f"{car.car_body_mass:,.0f}"]
     assert t["source"] and t["evidence"]
-    freq = sections.vehicle_frequency_rows(rp)
-    assert {r["train"] for r in freq} == {"CRH2C", "CRH3", "CRH380A", "CRH380B"}
+    freq = modes.vehicle_frequency_rows(rp)
+    assert {r.train for r in freq} == {"CRH2C", "CRH3", "CRH380A", "CRH380B"}
     for r in freq:
-        assert 0.3 < r["bounce_hz"] < 2.0 and 0.3 < r["pitch_hz"] < 3.0  # car-body modes of passenger coaches
-        assert 0 < r["bounce_zeta"] < 1
+        assert 0.3 < r.bounce_hz < 2.0 and 0.3 < r.pitch_hz < 3.0  # car-body modes of passenger coaches
+        assert 0 < r.bounce_zeta < 1
 
 
 def test_load_cases(wuhan):

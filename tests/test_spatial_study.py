@@ -4,6 +4,7 @@ list keeps only what the spatial model cannot evaluate, and bad input is an inpu
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -104,8 +105,7 @@ def test_governing_figure_shows_the_lateral_channel(tmp_path):
     the car-body lateral acceleration; its peak is the rule's value."""
     from settlecheck.analysis import indices as ix
     from settlecheck.analysis.cases import Case, evaluation_zone, run_case
-    from settlecheck.report.sections import governing_channel
-    from settlecheck.study import run_study
+    from settlecheck.study import governing_channel, run_study, worst_lateral_channel
 
     f = tmp_path / "g.toml"
     f.write_text(one_car_project(name="g", speeds="300", realizations=1, extra=SPATIAL + RULES))
@@ -118,37 +118,30 @@ def test_governing_figure_shows_the_lateral_channel(tmp_path):
         "CN.GB5599_2019.H": ix.wheelset_lateral_force_ratio(res, zone),
         "CN.TB10621.CB_AY": ix.carbody_lateral_acceleration(res, zone, "bogie") / 9.81,
     }
-    results = study.results
 
-    class _Study:  # the finished study with its governing rule replaced by each lateral rule in turn
-        context = study.context
+    def governed_by(rid):  # the finished study with its governing rule replaced by another rule
+        return replace(study, governing=replace(study.governing, rule_id=rid))
 
     for rid, value in expected.items():
-        _Study.results = {**results, "governing": {**results["governing"], "rule_id": rid}}
-        h = governing_channel(_Study, case, res)
-        assert h["peak_abs"] == pytest.approx(value, rel=1e-3), rid
-    assert "lateral" in h["ylabel"]
+        h = governing_channel(governed_by(rid), case, res)
+        assert h.peak_abs == pytest.approx(value, rel=1e-3), rid
+    assert "lateral" in h.ylabel
 
     # a ride-index rule: the channel of the worst W, its acceleration in m/s^2, no limit line on that axis
     for rid, direction in (("CN.GB5599_2019.W_EXCELLENT", "vertical"), ("CN.GB5599_2019.W_LATERAL", "lateral")):
-        _Study.results = {**results, "governing": {**results["governing"], "rule_id": rid}}
-        h = governing_channel(_Study, case, res)
+        h = governing_channel(governed_by(rid), case, res)
         w = ix.sperling_index(res, zone, "bogie", 5.0, 0.5, "hann", direction)
-        assert h["ride_index"] == pytest.approx(w, rel=1e-12), rid
-        assert h["unit"] == "m/s²" and h["limit_signs"] == () and f"W = {w:.3f}" in h["title"]
+        assert h.ride_index == pytest.approx(w, rel=1e-12), rid
+        assert h.unit == "m/s²" and h.limit_signs == () and f"W = {w:.3f}" in h.title
 
     # with a vertical governing rule, the lateral rule of highest utilisation in the run gets its own figure
-    from settlecheck.report.sections import worst_lateral_channel
-
-    limits = {r["rule_id"]: r["limit"] for r in results["rules"]}
+    limits = {r["rule_id"]: r["limit"] for r in study.results["rules"]}
     util = {rid: v / limits[rid] for rid, v in expected.items()}
     util["CN.GB5599_2019.W_LATERAL"] = ix.sperling_index(res, zone, "bogie", 5.0, 0.5, "hann", "lateral") / 3.0
-    _Study.results = {**results, "governing": {**results["governing"], "rule_id": "CN.GB5599_2019.W_EXCELLENT"}}
-    lat = worst_lateral_channel(_Study, case, res)
+    lat = worst_lateral_channel(governed_by("CN.GB5599_2019.W_EXCELLENT"), case, res)
     worst = max(util, key=util.get)
-    assert lat["rule_id"] == worst and lat["utilisation"] == pytest.approx(util[worst], rel=1e-3)
-    _Study.results = {**results, "governing": {**results["governing"], "rule_id": "CN.TB10621.QP"}}
-    assert worst_lateral_channel(_Study, case, res) is None  # a lateral governing rule has its figure already
+    assert lat.rule_id == worst and lat.utilisation == pytest.approx(util[worst], rel=1e-3)
+    assert worst_lateral_channel(governed_by("CN.TB10621.QP"), case, res) is None  # a lateral rule has its figure
 
 
 def test_wheelset_lateral_force_rule_uses_the_axle_load_limit(tmp_path):

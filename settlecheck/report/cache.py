@@ -3,8 +3,9 @@
 A report is a function of the study's results, the templates, the report code and the settings (PDF or not).
 The key is the sha256 of the results (results.json without the fields that change from run to run while the
 numbers do not: the time stamp, the run count and the cache statistics), of every template file, of every
-module of :mod:`settlecheck.report`, of the package and model versions, of the installed jinja2, matplotlib and
-WeasyPrint versions and of the PDF flag. An entry is a
+module of :mod:`settlecheck.report` and of :mod:`settlecheck.study` (which computes the report's data), of the
+package and model versions, of the installed jinja2, matplotlib and WeasyPrint versions and of the PDF flag.
+An entry is a
 folder ``<cache>/reports/<key[:2]>/<key>/`` with the files of the report (report.html, report.pdf, the governing
 time histories) and a manifest of their sha256; it is written into a temporary folder and renamed, so a reader
 sees a complete entry or none, and an entry whose files do not match the manifest is ignored and rebuilt.
@@ -65,6 +66,7 @@ def report_key(results: dict, pdf: bool) -> str:
             "pdf": bool(pdf),
             "templates": _tree_digest(data_dir("templates"), "*"),
             "report_code": _tree_digest(Path(__file__).parent, "*.py"),
+            "study_code": _tree_digest(Path(__file__).parent.parent / "study", "*.py"),  # it computes the report data
             "version": __version__,
             "model": MODEL_VERSION,
             "renderers": _renderer_versions(),

@@ -117,23 +117,16 @@ def _design_worst(outcomes: list[dict]) -> list[dict]:
     ]
 
 
-def build_context(
-    study, governing_case=None, governing_result=None, pdf_note: str | None = None, refinement: list | None = None
-) -> dict:
+def build_context(study, pdf_note: str | None = None) -> dict:
     """Everything the templates show (plain data + SVG strings).
 
     Parameters
     ----------
     study : StudyResult
-        The finished study; every number shown comes from its ``to_json()`` (display units).
-    governing_case : Case, optional
-        The case of the time history shown.
-    governing_result : SimulationResult, optional
-        Its run.
+        The finished study with its report data (:func:`settlecheck.study.report_data.with_report_data`); every
+        number shown comes from its ``to_json()`` (display units) or its typed report data.
     pdf_note : str, optional
         Why the PDF could not be written.
-    refinement : list of dict, optional
-        :func:`settlecheck.study.refinement_checks` of the governing case, in display form.
     """
     res = study.to_json()
     add_forces(res, study)  # display only: H and its limit in kN beside the ratio
@@ -198,9 +191,9 @@ def build_context(
         "admissible_speeds": res["admissible_speeds"],
         "identical_inputs": res["identical_inputs"],
         "design_worst": _design_worst(res["design_check"]["outcomes"]),
-        "refinement": refinement or [],
+        "refinement": [r.to_json() for r in study.report.refinement],
     }
-    return ctx | build_document(study, ctx, governing_case, governing_result, exc)
+    return ctx | build_document(study, ctx, exc)
 
 
 def _limit_unknown_ids(res: dict) -> dict[str, str]:

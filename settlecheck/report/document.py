@@ -217,72 +217,72 @@ INDEX_ROWS_PER_FIGURE = 3
 """Panel rows of one utilisation-grid figure: three rows (about 7.3 in high) fit an A4 page with the caption."""
 
 
-def _history(num, study, res: dict, governing_case, governing_result) -> dict | None:
-    """The numbered figure of the governing channel (None without a governing run)."""
-    history = None
-    if governing_result is not None:
-        h = sections.governing_channel(study, governing_case, governing_result)
-        if h is not None:
-            g = res["governing"]
-            other = ""
-            if h["other_peak"] is not None:
-                other = f"; {h['other_text']}: {h['other_peak']:.4g} {h['unit']} peak in the zone"
-            filt = " (peak located on the unfiltered signal; the rule filters)" if h["filtered"] else ""
-            if h.get("ride_index") is not None:  # ride index: W of the channel, the plot its acceleration
-                what = (
-                    f"W = {h['ride_index']:.3f} at this channel (the worst), limit "
-                    f"{limit_text(h['limit'], '1', prose=True)}; plotted: the car-body acceleration W is computed "
-                    f"from, peak {h['peak_abs']:.4g} {h['unit']} in the zone"
-                )
-                limits = "no limit line (the limit is on W, not on the acceleration)"
-            else:
-                what = f"peak {h['peak_abs']:.4g} {h['unit']}, limit {limit_text(h['limit'], h['unit'], prose=True)}"
-                limits = "dashed: limits"
-            caption = (
-                f"Governing case {g['train']}, {g['speed_kmh']:g} km/h, line {g['girder']}, realization "
-                f"{g['realization']}, at d* = {to_mm(governing_case.settlement):.4f} mm: {h['rule_id']} at the "
-                f"governing channel, {h['channel']} ({what}"
-                f"{other}){filt}. Shaded: evaluation zone; {limits}; thin verticals: supports, the settled "
-                "support dashed. Middle: wheel-rail forces of the same car; bottom: girder mid-span displacements."
-            )
-            history = {
-                "channel": h["channel"],
-                "figure": num.figure("history", caption, figures.governing_history(h), "history"),
-                "settlement_mm": to_mm(governing_case.settlement),
-                "lateral": None,
-            }
-            if study.context.rp.project.analysis.model == "spatial":
-                lat = sections.worst_lateral_channel(study, governing_case, governing_result)
-                if lat is not None:
-                    w = f"W = {lat['ride_index']:.3f}, " if lat.get("ride_index") is not None else ""
-                    cap = (
-                        f"The lateral rule of highest utilisation in the same run, {lat['rule_id']}: its channel, "
-                        f"{lat['channel']} ({w}utilisation {lat['utilisation']:.3f}, peak {lat['peak_abs']:.4g} "
-                        f"{lat['unit']}). Shaded: evaluation zone"
-                        + ("" if not lat["limit_signs"] else "; dashed: limits")
-                        + "; thin verticals: supports, the settled support dashed. Middle: wheel-rail forces of the "
-                        "same car; bottom: girder mid-span displacements."
-                    )
-                    history["lateral"] = {
-                        "rule_id": lat["rule_id"],
-                        "channel": lat["channel"],
-                        "utilisation": lat["utilisation"],
-                        "figure": num.figure("history_lateral", cap, figures.governing_history(lat), "history"),
-                    }
+def _history(num, study, res: dict) -> dict | None:
+    """The numbered figure of the governing channel (None without a governing run): the study's report data
+    (:attr:`settlecheck.study.report_data.ReportData.history`)."""
+    data = study.report
+    h = data.history
+    if h is None:
+        return None
+    settlement_mm = to_mm(data.governing_run.case.settlement)
+    g = res["governing"]
+    other = ""
+    if h.other_peak is not None:
+        other = f"; {h.other_text}: {h.other_peak:.4g} {h.unit} peak in the zone"
+    filt = " (peak located on the unfiltered signal; the rule filters)" if h.filtered else ""
+    if h.ride_index is not None:  # ride index: W of the channel, the plot its acceleration
+        what = (
+            f"W = {h.ride_index:.3f} at this channel (the worst), limit "
+            f"{limit_text(h.limit, '1', prose=True)}; plotted: the car-body acceleration W is computed "
+            f"from, peak {h.peak_abs:.4g} {h.unit} in the zone"
+        )
+        limits = "no limit line (the limit is on W, not on the acceleration)"
+    else:
+        what = f"peak {h.peak_abs:.4g} {h.unit}, limit {limit_text(h.limit, h.unit, prose=True)}"
+        limits = "dashed: limits"
+    caption = (
+        f"Governing case {g['train']}, {g['speed_kmh']:g} km/h, line {g['girder']}, realization "
+        f"{g['realization']}, at d* = {settlement_mm:.4f} mm: {h.rule_id} at the "
+        f"governing channel, {h.channel} ({what}"
+        f"{other}){filt}. Shaded: evaluation zone; {limits}; thin verticals: supports, the settled "
+        "support dashed. Middle: wheel-rail forces of the same car; bottom: girder mid-span displacements."
+    )
+    history = {
+        "channel": h.channel,
+        "figure": num.figure("history", caption, figures.governing_history(h), "history"),
+        "settlement_mm": settlement_mm,
+        "lateral": None,
+    }
+    lat = data.lateral_history
+    if lat is not None:
+        w = f"W = {lat.ride_index:.3f}, " if lat.ride_index is not None else ""
+        cap = (
+            f"The lateral rule of highest utilisation in the same run, {lat.rule_id}: its channel, "
+            f"{lat.channel} ({w}utilisation {lat.utilisation:.3f}, peak {lat.peak_abs:.4g} "
+            f"{lat.unit}). Shaded: evaluation zone"
+            + ("" if not lat.limit_signs else "; dashed: limits")
+            + "; thin verticals: supports, the settled support dashed. Middle: wheel-rail forces of the "
+            "same car; bottom: girder mid-span displacements."
+        )
+        history["lateral"] = {
+            "rule_id": lat.rule_id,
+            "channel": lat.channel,
+            "utilisation": lat.utilisation,
+            "figure": num.figure("history_lateral", cap, figures.governing_history(lat), "history"),
+        }
     return history
 
 
-def build_document(study, ctx: dict, governing_case=None, governing_result=None, exc: dict | None = None) -> dict:
+def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
     """Cover, sections, numbered figures and tables and the model sections, to merge into the context.
 
     Parameters
     ----------
-    study : Study
-        The finished study.
+    study : StudyResult
+        The finished study with its report data (governing channel, natural frequencies; nothing is simulated
+        or derived here).
     ctx : dict
         The context of :func:`settlecheck.report.context.build_context` (results, rules, lines, ...).
-    governing_case, governing_result : Case, SimulationResult, optional
-        Full run of the governing case (not simulated here).
     exc : dict, optional
         :func:`settlecheck.analysis.excitation_study.excitation_data` of the study (for the excitation figures).
     """
@@ -369,7 +369,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
     top = max(ln["range_mm"][1] for ln in ctx["lines"])
     sens = sensitivity.build(res, num, top, study.characteristic_k)
     index_figs = _index_figures(num, res)
-    history = _history(num, study, res, governing_case, governing_result)
+    history = _history(num, study, res)
     transition = transition_section(num, study)
     num.table("provenance", "Data sets and their provenance.", "inputs")
     num.table("numerics", "Numerical settings.", "numerics")
@@ -421,8 +421,8 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
         "project_info": sections.project_description(rp),
         "spatial_model": spatial,
         "model_rows": sections.spatial_model_description(rp) if spatial else sections.model_description(rp),
-        "girder_frequencies": sections.girder_frequency_rows(rp),
-        "vehicle_frequencies": sections.vehicle_frequency_rows(rp),
+        "girder_frequencies": study.report.girder_frequencies,
+        "vehicle_frequencies": study.report.vehicle_frequencies,
         "vehicle_tables": vtabs,
         "spatial_vehicle_tables": stabs,
         "damping": sections.spatial_damping_assumptions(rp) if spatial else sections.damping_assumptions(rp),

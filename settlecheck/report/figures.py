@@ -320,59 +320,59 @@ def index_vs_settlement(
 
 
 @_styled
-def governing_history(h: dict) -> str:
+def governing_history(h) -> str:
     """Time histories of the governing case along the governing car's path.
 
     Parameters
     ----------
-    h : dict
-        From :func:`settlecheck.report.sections.governing_channel`: positions ``x`` [m], the governing
-        ``signal`` and the ``other`` location's signal in the rule's unit, ``limit``, ``zone`` [m],
-        ``supports_x`` [m], ``settled_x`` [m], wheel forces of the governing car ``wheel_kN``, ``p0_kN``,
-        girder mid-span displacements ``girder_mm`` against ``x_girder``, labels and units.
+    h : GoverningChannel
+        From :func:`settlecheck.study.channels.governing_channel`: positions ``x`` [m], the governing ``signal``
+        and the ``other`` location's signal in the printed ``unit``, ``limit``, ``zone`` [m], ``supports_x`` [m],
+        ``settled_x`` [m], wheel forces of the governing car ``wheel_force`` [N] against ``wheel_x`` [m], its
+        ``static_wheel_load`` [N], girder mid-span displacements ``girder_disp`` [m] against ``x``, labels.
     """
     fig, axes = _grid(3, 1, 1.55)
     ax1, ax2, ax3 = axes[:, 0]
     nb = _buckets()
     for ax in (ax1, ax2, ax3):
-        ax.axvspan(h["zone"][0], h["zone"][1], label="evaluation zone", **ZONE_STYLE)
-        for s in h["supports_x"]:
+        ax.axvspan(h.zone[0], h.zone[1], label="evaluation zone", **ZONE_STYLE)
+        for s in h.supports_x:
             ax.axvline(s, color="0.7", linewidth=0.4, zorder=0.5)
-        if h["settled_x"] is not None:
-            ax.axvline(h["settled_x"], color="0.2", linewidth=0.8, linestyle=(0, (2, 2)), zorder=0.6)
-    xd, yd = decimate(h["x"], h["signal"], nb)
-    ax1.plot(xd, yd, label=h["signal_label"], color="black", linewidth=0.8)
-    if h.get("other") is not None:
-        xo, yo = decimate(h["x"], h["other"], nb)
-        ax1.plot(xo, yo, label=h["other_label"], color="#1f5aa6", linestyle="--", linewidth=0.7)
-    for sgn in h["limit_signs"]:
-        ax1.axhline(sgn * h["limit"], label="limit" if sgn == h["limit_signs"][0] else None, **LIMIT_STYLE)
+        if h.settled_x is not None:
+            ax.axvline(h.settled_x, color="0.2", linewidth=0.8, linestyle=(0, (2, 2)), zorder=0.6)
+    xd, yd = decimate(h.x, h.signal, nb)
+    ax1.plot(xd, yd, label=h.signal_label, color="black", linewidth=0.8)
+    if h.other is not None:
+        xo, yo = decimate(h.x, h.other, nb)
+        ax1.plot(xo, yo, label=h.other_label, color="#1f5aa6", linestyle="--", linewidth=0.7)
+    for sgn in h.limit_signs:
+        ax1.axhline(sgn * h.limit, label="limit" if sgn == h.limit_signs[0] else None, **LIMIT_STYLE)
     ax1.plot(
-        [h["peak_x"]],
-        [h["peak"]],
+        [h.peak_x],
+        [h.peak],
         linestyle="none",
         marker="o",
         markersize=5,
         markerfacecolor="none",
         markeredgecolor="#b00000",
-        label=f"peak {h['peak_abs']:.4g} {h['unit']}",
+        label=f"peak {h.peak_abs:.4g} {h.unit}",
     )
-    ax1.set_ylabel(h["ylabel"])
-    ax1.set_title(h["title"], loc="left")
-    for i, (lab, f) in enumerate(h["wheel_kN"].items()):
-        xw, fw = decimate(h["x_wheel"][lab], f, nb)
+    ax1.set_ylabel(h.ylabel)
+    ax1.set_title(h.title, loc="left")
+    for i, (lab, f) in enumerate(h.wheel_force.items()):
+        xw, fw = decimate(h.wheel_x[lab], to_kn(f), nb)
         ax2.plot(xw, fw, label=lab, color=SERIES[i][0], linestyle=SERIES[i][1], linewidth=0.7)
-    ax2.axhline(h["p0_kN"], color="0.3", linestyle=":", linewidth=0.8, label="static wheel load P₀")
+    ax2.axhline(to_kn(h.static_wheel_load), color="0.3", linestyle=":", linewidth=0.8, label="static wheel load P₀")
     ax2.set_ylabel("wheel-rail force [kN]")
-    for i, (lab, z) in enumerate(h["girder_mm"].items()):
-        xg, zg = decimate(h["x_girder"], z, nb)
+    for i, (lab, z) in enumerate(h.girder_disp.items()):
+        xg, zg = decimate(h.x, to_mm(z), nb)
         ax3.plot(
             xg, zg, label=lab, color=SERIES[i % len(SERIES)][0], linestyle=SERIES[i % len(SERIES)][1], linewidth=0.7
         )
     ax3.set_ylabel("mid-span disp. [mm], down")
-    ax3.set_xlabel(h["xlabel"])
+    ax3.set_xlabel(h.xlabel)
     for ax in (ax1, ax2, ax3):
-        ax.set_xlim(h["x"][0], h["x"][-1])
+        ax.set_xlim(h.x[0], h.x[-1])
     for ax in (ax1, ax2, ax3):
         _legend_at(fig, ax)
     return _svg(fig)

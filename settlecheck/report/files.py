@@ -143,24 +143,22 @@ def write_simulation(res: SimulationResult, case: Case, outdir: Path, svg=None) 
 
 
 def write_governing_histories(study: StudyResult, outdir: Path) -> dict[str, tuple[Case, SimulationResult]]:
-    """Run and write ``governing_<train>.npz`` for every train whose governing case is reached.
+    """Write ``governing_<train>.npz`` of every governing run of the study
+    (:attr:`~settlecheck.results.StudyResult.governing_runs`, set by
+    :func:`settlecheck.study.report_data.with_governing_runs`).
 
     Returns
     -------
     dict
         Train label -> (case, result) of the written runs.
     """
-    from settlecheck.study import governing_time_history
-
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     runs = {}
-    for t in study.context.rp.trains:
-        case, res = governing_time_history(study, t.spec.name)
-        if res is None:
-            continue
-        runs[t.spec.name] = (case, res)
-        with atomic_path(out / f"governing_{slug(t.spec.name)}.npz") as tmp:
+    for run in _governing_runs(study):
+        case, res = run.case, run.result
+        runs[run.train] = (case, res)
+        with atomic_path(out / f"governing_{slug(run.train)}.npz") as tmp:
             _savez(
                 tmp,
                 t=res.t,
@@ -174,6 +172,16 @@ def write_governing_histories(study: StudyResult, outdir: Path) -> dict[str, tup
                 case=case.label,
             )
     return runs
+
+
+def _governing_runs(study: StudyResult) -> tuple:
+    """The study's governing runs; a study without them is refused (the report does not simulate)."""
+    if study.governing_runs is None:
+        raise ValueError(
+            "the study carries no governing runs: pass it through settlecheck.study.with_governing_runs (or "
+            "with_report_data) first, as settlecheck.write_results and settlecheck.write_report do"
+        )
+    return study.governing_runs
 
 
 def write_results(study: StudyResult, outdir: Path) -> dict[str, tuple[Case, SimulationResult]]:
@@ -260,7 +268,7 @@ def write_report(study: StudyResult, outdir: Path, pdf: bool | None = None) -> R
 
     out = Path(outdir)
     want_pdf = study.context.rp.project.report.pdf if pdf is None else pdf
-    results = study.to_json()
+    results = study.results
     cache = ReportCache(study.cache_dir)
     key = report_key(results, want_pdf)
     cached = cache.get(key)
@@ -278,20 +286,20 @@ def write_report(study: StudyResult, outdir: Path, pdf: bool | None = None) -> R
 
 
 def _render_report(study: StudyResult, out: Path, want_pdf: bool) -> tuple[ReportFiles, list[Path]]:
-    """Run the governing time histories and render report.html (and report.pdf) of ``study`` into ``out``;
-    returns the files and the time-history files written."""
-    from settlecheck.analysis.threshold import REACHED
+    """Write results.json and the governing time histories and render report.html (and report.pdf) of ``study``
+    (with its report data, :func:`settlecheck.study.report_data.with_report_data`) into ``out``; returns the files
+    and the time-history files written."""
     from settlecheck.report.context import build_context as report_context
     from settlecheck.report.render import render_html, write_pdf
-    from settlecheck.study import refinement_checks
 
+    if study.report is None:
+        raise ValueError(
+            "the study carries no report data: pass it through settlecheck.study.with_report_data first, as "
+            "settlecheck.write_report does"
+        )
     runs = write_results(study, out)
     histories = [out / f"governing_{slug(train)}.npz" for train in runs]
-    gov = study.governing
-    case, res = runs.get(gov.case.train, (None, None)) if gov.status == REACHED else (None, None)
-    same = res is not None and case == gov.case
-    refinement = [r.to_json() for r in refinement_checks(study, res if same else None)]
-    ctx = report_context(study, case, res, refinement=refinement)
+    ctx = report_context(study)
     html = render_html(ctx)
     html_path = out / "report.html"
     write_text_atomic(html_path, html)

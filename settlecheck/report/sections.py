@@ -1,26 +1,16 @@
-"""Report sections computed from the resolved project: project and line description, model description,
-natural frequencies, vehicle parameter tables, damping assumptions and load cases.
+"""Report sections read from the resolved project: project and line description, model description, vehicle
+parameter tables, damping assumptions and load cases.
 
-Everything here is plain data for the templates (no HTML). The frequencies are computed the way the model
-uses the data: the girder modes with :func:`settlecheck.model.girder.girder_modes`, the vehicle modes by an
-eigen-analysis of the half-car matrices of :func:`settlecheck.model.vehicle.half_car`.
+Everything here is plain data for the templates (no HTML). The natural frequencies and the governing channels are
+the study's (:mod:`settlecheck.study.modes`, :mod:`settlecheck.study.channels`); nothing here simulates or derives
+an index.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
-import scipy.linalg
-
-from settlecheck.analysis.catalogue import CATALOGUE
-from settlecheck.config.library import CarData
-from settlecheck.model.girder import girder_modes
-from settlecheck.model.vehicle import HALF_VEHICLE_SHARE, half_car
+from settlecheck.model.vehicle import HALF_VEHICLE_SHARE
+from settlecheck.study.modes import car_types
 from settlecheck.units import to_kmh, to_mm
-
-CAR_BODY_DOFS = 6
-"""Car body (bounce, pitch) and two bogies (bounce, pitch): the DOFs kept free when the wheelsets are fixed."""
 
 VEHICLE_PARAMETERS = (
     ("car_body_mass", "car-body mass M_c", "kg", 1.0, "{:,.0f}"),
@@ -41,150 +31,6 @@ VEHICLE_PARAMETERS = (
 """(CarData attribute, label, display unit, factor SI -> display unit, format) of the vehicle tables."""
 
 
-@dataclass(frozen=True)
-class Mode:
-    """One damped mode of a linear system.
-
-    Attributes
-    ----------
-    frequency_hz : float
-        Undamped natural frequency |lambda| / (2 pi) [Hz].
-    damped_frequency_hz : float
-        Im(lambda) / (2 pi) [Hz].
-    damping_ratio : float
-        -Re(lambda) / |lambda| [-].
-    shape : ndarray
-        Displacement part of the eigenvector, normalised to unit largest modulus [-].
-    """
-
-    frequency_hz: float
-    damped_frequency_hz: float
-    damping_ratio: float
-    shape: np.ndarray
-
-
-def damped_modes(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray) -> list[Mode]:
-    """Underdamped modes of M x'' + C x' + K x = 0 from the first-order (state-space) eigenproblem.
-
-    Parameters
-    ----------
-    mass : ndarray, shape (n,)
-        Diagonal mass [kg or kg m^2].
-    damping, stiffness : ndarray, shape (n, n)
-        [N s/m, N/m] (rotational DOFs in the consistent units).
-
-    Returns
-    -------
-    list of Mode
-        One entry per complex-conjugate pair (overdamped real roots are dropped), by increasing frequency.
-    """
-    n = len(mass)
-    minv = 1.0 / np.asarray(mass, dtype=float)
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -minv[:, None] * stiffness
-    a[n:, n:] = -minv[:, None] * damping
-    lam, vec = scipy.linalg.eig(a)
-    modes = []
-    for i in np.nonzero(lam.imag > 1e-9 * np.abs(lam))[0]:
-        w = abs(lam[i])
-        shape = vec[:n, i]
-        shape = shape / shape[np.argmax(np.abs(shape))]
-        modes.append(Mode(float(w / (2 * np.pi)), float(lam[i].imag / (2 * np.pi)), float(-lam[i].real / w), shape))
-    return sorted(modes, key=lambda m: m.frequency_hz)
-
-
-def car_body_modes(car: CarData) -> dict[str, Mode]:
-    """Car-body bounce and pitch modes of one car with the wheelsets fixed.
-
-    The 10-DOF half car of the model (one rail, half the car) is reduced to its six car-body and bogie
-    DOFs by holding the four wheelsets at rest (rigid track). The bounce mode is the one whose kinetic
-    energy is most in the car-body bounce DOF, the pitch mode the one most in the car-body pitch DOF.
-
-    Parameters
-    ----------
-    car : CarData
-        Full physical car data.
-
-    Returns
-    -------
-    dict
-        ``{"bounce": Mode, "pitch": Mode}``.
-    """
-    m, k, c, _, _ = half_car(car)
-    free = slice(0, CAR_BODY_DOFS)
-    modes = damped_modes(m[free], c[free, free], k[free, free])
-    energy = [np.abs(md.shape) ** 2 * m[free] for md in modes]
-    share = [e / e.sum() for e in energy]
-    bounce = modes[int(np.argmax([s[0] for s in share]))]
-    pitch = modes[int(np.argmax([s[1] for s in share]))]
-    return {"bounce": bounce, "pitch": pitch}
-
-
-def girder_frequency_rows(rp) -> list[dict]:
-    """Vertical modes of every girder type of the project (as the model builds them).
-
-    Returns
-    -------
-    list of dict
-        One row per girder type: id, name, span [m], EI [N m^2], m [kg/m], damping ratio [-], the modal
-        frequencies [Hz], the stored first frequency [Hz] and whether the data are estimated.
-    """
-    rows, seen = [], set()
-    for ln in rp.lines:
-        for g in ln.girders:
-            if g.id in seen:
-                continue
-            seen.add(g.id)
-            f = girder_modes((g,)).frequencies[0]
-            rows.append(
-                {
-                    "id": g.id,
-                    "name": g.name,
-                    "lines": [x.spec.name for x in rp.lines if any(y.id == g.id for y in x.girders)],
-                    "span_m": g.span,
-                    "ei_nm2": g.bending_stiffness,
-                    "mass_kg_m": g.mass_per_length,
-                    "damping_ratio": g.damping_ratio,
-                    "rayleigh": (g.rayleigh_alpha, g.rayleigh_beta) if g.rayleigh else None,
-                    "frequencies_hz": [float(x) for x in f[: g.modes]],
-                    "stored_f1_hz": g.first_frequency_hz,
-                    "estimated": g.estimated,
-                }
-            )
-    return rows
-
-
-def _car_types(vehicle, n_cars: int) -> list[tuple[str, CarData, list[int]]]:
-    """(car id, data, positions 1..n in the train) of the car types a train of ``n_cars`` uses."""
-    out: dict[str, list[int]] = {}
-    for i in range(n_cars):
-        out.setdefault(vehicle.formation[i % len(vehicle.formation)], []).append(i + 1)
-    return [(cid, vehicle.cars[cid], pos) for cid, pos in out.items()]
-
-
-def vehicle_frequency_rows(rp) -> list[dict]:
-    """Car-body bounce and pitch frequencies and damping ratios per train and car type (wheelsets fixed)."""
-    rows = []
-    for t in rp.trains:
-        for cid, car, pos in _car_types(t.vehicle, t.spec.cars):
-            md = car_body_modes(car)
-            rows.append(
-                {
-                    "train": t.spec.name,
-                    "vehicle": t.vehicle.id,
-                    "car": cid,
-                    "positions": pos,
-                    "bounce_hz": float(md["bounce"].frequency_hz),
-                    "bounce_zeta": float(md["bounce"].damping_ratio),
-                    "pitch_hz": float(md["pitch"].frequency_hz),
-                    "pitch_zeta": float(md["pitch"].damping_ratio),
-                    "proxy": t.vehicle.provenance.proxy,
-                }
-            )
-    return rows
-
-
 def vehicle_tables(rp) -> list[dict]:
     """Vehicle parameter tables: one per vehicle data set, one column per car type, with the source."""
     tables, seen = [], {}
@@ -193,7 +39,7 @@ def vehicle_tables(rp) -> list[dict]:
         if v.id in seen:
             seen[v.id]["trains"].append(t.spec.name)
             continue
-        types = _car_types(v, t.spec.cars)
+        types = car_types(v, t.spec.cars)
         rows = []
         for attr, label, unit, factor, fmt in VEHICLE_PARAMETERS:
             rows.append(
@@ -317,15 +163,15 @@ def model_description(rp) -> list[dict]:
 def damping_assumptions(rp) -> list[dict]:
     """Where the model's damping comes from and what it is (rows: part, assumption)."""
     rows = []
-    for g in girder_frequency_rows(rp):
+    for g in dict((g.id, g) for ln in rp.lines for g in ln.girders).values():  # girder types in order of first use
         rows.append(
             {
-                "part": f"girder {g['id']}",
+                "part": f"girder {g.id}",
                 "assumption": (
-                    f"Rayleigh damping C = αM + βK, α = {g['rayleigh'][0]:.4g} 1/s, β = {g['rayleigh'][1]:.4g} s "
+                    f"Rayleigh damping C = αM + βK, α = {g.rayleigh_alpha:.4g} 1/s, β = {g.rayleigh_beta:.4g} s "
                     "(ζ_n = α/(2ω_n) + βω_n/2)"
-                    if g["rayleigh"]
-                    else f"modal damping ratio ζ = {g['damping_ratio']:.3g} in every mode (stiffness-"
+                    if g.rayleigh
+                    else f"modal damping ratio ζ = {g.damping_ratio:.3g} in every mode (stiffness-"
                     "independent, as in the girder data)"
                 ),
             }
@@ -427,214 +273,6 @@ def project_description(rp) -> dict:
         f"replaced by the support stacks {', '.join(dict.fromkeys(st.id for st in rp.stacks))} of the track sections",
         "lines": lines,
     }
-
-
-_LOCATION = {0: "car-body centre", 1: "over the front bogie", 2: "over the rear bogie"}
-_SHORT = {0: "centre", 1: "front bogie", 2: "rear bogie"}
-
-
-LATERAL_INDICES = CATALOGUE.keys(lambda e: e.lateral)
-"""Indices of the lateral rules (spatial model) that get a time-history figure of their own channel."""
-
-
-def worst_lateral_channel(study, case, res) -> dict | None:
-    """The channel (as :func:`governing_channel`) of the lateral rule of highest utilisation in the governing run,
-    with ``utilisation`` [-] (value / limit; W / limit for a ride index); None without a lateral dynamic rule or
-    when the governing rule is itself lateral (its figure is the governing one)."""
-    rules = {r["rule_id"]: r for r in study.results["rules"]}
-    gov = study.results["governing"].get("rule_id")
-    if gov in rules and rules[gov]["index"] in LATERAL_INDICES:
-        return None
-    best = None
-    for r in rules.values():
-        if r["kind"] != "dynamic" or r["index"] not in LATERAL_INDICES:
-            continue
-        h = governing_channel(study, case, res, rule_id=r["rule_id"])
-        value = h["ride_index"] if h.get("ride_index") is not None else h["peak_abs"]
-        h["utilisation"] = value / r["limit"]
-        if best is None or h["utilisation"] > best["utilisation"]:
-            best = h
-    return best
-
-
-def governing_channel(study, case, res, rule_id: str | None = None) -> dict | None:
-    """The channel of the governing rule's peak in the governing run, with what its figure shows.
-
-    Finds the car and measuring point (car-body rules), the wheel (wheel unloading) or the girder (deck
-    acceleration) where the governing peak occurs inside the evaluation zone, on the unfiltered signal.
-
-    Parameters
-    ----------
-    study : Study
-        The finished study (its ``results['governing']`` names the rule).
-    case : Case
-        The governing case (train, speed [m/s], line, settlement [m], realization).
-    res : SimulationResult
-        Its full run.
-    rule_id : str, optional
-        Show this rule's channel instead of the governing rule's.
-
-    Returns
-    -------
-    dict or None
-        Signals in the rule's unit against the position along the line [m] (see
-        :func:`settlecheck.report.figures.governing_history`) and the caption data; None without a
-        governing rule.
-    """
-    from settlecheck.analysis.cases import evaluation_zone
-    from settlecheck.analysis.indices import carbody_signals
-    from settlecheck.rules.model import UNIT_TO_SI
-
-    rid = rule_id if rule_id is not None else study.results["governing"].get("rule_id")
-    rule = next((r for r in study.results["rules"] if r["rule_id"] == rid), None)
-    if rule is None:
-        return None
-    lc = study.context.lines[case.line]
-    zone = evaluation_zone(lc)
-    to_unit = 1.0 / UNIT_TO_SI[rule["unit"]]
-    n_cars = res.carbody_acc.shape[1]
-    per_car = res.wheel_force.shape[1] // n_cars
-    car_x, wheel_x = res.car_x(), res.wheel_x()
-    out = {
-        "rule_id": rule["rule_id"],
-        "unit": {"m/s2": "m/s²", "1": "–"}.get(rule["unit"], rule["unit"]),  # as document.print_unit
-        "limit": rule["limit"],
-        "zone": zone,
-        "supports_x": lc.geom.support_x.tolist(),
-        "settled_x": None if lc.line.spec.settled_pier is None else float(lc.geom.support_x[lc.line.spec.settled_pier]),
-        "filtered": rule["filter"] != "none",
-        "other": None,
-        "other_label": "",
-        "other_text": "",
-        "other_peak": None,
-    }
-    entry = CATALOGUE.get(rule["index"])
-    figure = "" if entry is None else entry.figure
-    if figure == "wheel_unloading":
-        rate = (res.static_load[None, :] - res.wheel_force) / res.static_load[None, :]
-        masked = np.where((wheel_x >= zone[0]) & (wheel_x <= zone[1]), rate, -np.inf)
-        it, w = np.unravel_index(np.argmax(masked), masked.shape)
-        car = w // per_car
-        out.update(
-            channel=f"wheel {w % per_car + 1} of car {car + 1} (wheel {w + 1} of the train)",
-            x=wheel_x[:, w],
-            xlabel=f"position of wheel {w + 1} along the line [m]",
-            signal=rate[:, w],
-            signal_label=f"wheel {w + 1}",
-            ylabel="wheel unloading rate ΔP/P₀ [–]",
-            limit_signs=(1,),
-            peak=float(rate[it, w]),
-            peak_x=float(wheel_x[it, w]),
-        )
-    elif figure in ("derailment", "wheelset_force", "wheelset_ratio"):  # spatial
-        y, q = res.wheel_lateral_force, res.wheel_force
-        if figure == "derailment":
-            ok = q >= 0.1 * res.static_load[None, :]
-            sig, label, ylabel = np.abs(y) / np.where(ok, q, 1.0) * ok, "wheel", "derailment coefficient |Y/Q| [–]"
-            xs = wheel_x
-        elif figure == "wheelset_ratio":
-            axle = rule["axle_load_limit"]
-            p0 = res.static_load[0::2] + res.static_load[1::2]
-            lim = axle["constant_kN"] * 1e3 + axle["axle_load_factor"] * p0
-            sig = np.abs(y[:, 0::2] + y[:, 1::2]) / lim[None, :]
-            label, ylabel = "wheelset", f"wheelset lateral force H / ({axle['form'] or 'its limit'}) [–]"
-            xs = wheel_x[:, 0::2]
-        else:
-            sig, label, ylabel = (
-                np.abs(y[:, 0::2] + y[:, 1::2]) * to_unit,
-                "wheelset",
-                f"wheelset lateral force [{out['unit']}]",
-            )
-            xs = wheel_x[:, 0::2]
-        masked = np.where((xs >= zone[0]) & (xs <= zone[1]), sig, -np.inf)
-        it, w = np.unravel_index(np.argmax(masked), masked.shape)
-        wheel = w if label == "wheel" else 2 * w
-        car = wheel // per_car
-        out.update(
-            channel=f"{label} {w + 1} of the train (car {car + 1})",
-            x=xs[:, w],
-            xlabel=f"position of {label} {w + 1} along the line [m]",
-            signal=sig[:, w],
-            signal_label=f"{label} {w + 1}",
-            ylabel=ylabel,
-            limit_signs=(1,),
-            peak=float(sig[it, w]),
-            peak_x=float(xs[it, w]),
-        )
-    elif figure == "girder":
-        acc = res.girder_acc * to_unit
-        it, g = np.unravel_index(np.argmax(np.abs(acc)), acc.shape)
-        car = 0
-        out.update(
-            channel=f"mid-span of girder {g + 1}",
-            x=res.x_lead,
-            xlabel="position of the leading wheel along the line [m]",
-            signal=acc[:, g],
-            signal_label=f"girder {g + 1}",
-            ylabel=f"deck acceleration [{out['unit']}]",
-            limit_signs=(1, -1),
-            peak=float(acc[it, g]),
-            peak_x=float(res.x_lead[it]),
-        )
-    else:  # car-body rules: acceleration (largest |a| in the zone) or ride index (worst W)
-        loc = rule["location"] if rule["location"] in ("bogie", "centre", "worst") else "bogie"
-        channel = entry.channel if figure == "carbody" else "carbody_acc"
-        lateral = channel == "carbody_lat_acc"  # spatial model
-        ride = figure == "carbody" and entry.segments
-        if ride:  # the signal is the acceleration W is computed from [m/s^2], not in the rule's unit
-            to_unit = 1.0
-            out["unit"] = "m/s²"
-        sig = carbody_signals(res, loc, channel=channel) * to_unit
-        reps = {"centre": 1, "bogie": 2, "worst": 3}[loc]
-        inside = np.repeat((car_x >= zone[0]) & (car_x <= zone[1]), reps, axis=1)
-        if ride:
-            w_ch = _sperling_of_channels(study, res, rule["rule_id"], zone, loc, "lateral" if lateral else "vertical")
-            ch = int(np.argmax(w_ch))
-            it = int(np.argmax(np.where(inside[:, ch], np.abs(sig[:, ch]), -np.inf)))
-            out["ride_index"] = float(w_ch[ch])
-        else:
-            it, ch = np.unravel_index(np.argmax(np.where(inside, np.abs(sig), -np.inf)), sig.shape)
-        car = ch // reps
-        point = {"centre": 0, "bogie": 1 + ch % 2, "worst": ch % 3}[loc]
-        acc = getattr(res, channel)[:, car, :] * to_unit
-        other_point = 0 if point > 0 else 1 + int(np.argmax(np.max(np.abs(acc[:, 1:]), axis=0)))
-        in_zone = (car_x[:, car] >= zone[0]) & (car_x[:, car] <= zone[1])
-        out.update(
-            channel=f"car {car + 1}, {_LOCATION[point]}",
-            x=car_x[:, car],
-            xlabel=f"position of the centre of car {car + 1} along the line [m]",
-            signal=acc[:, point],
-            signal_label=f"car {car + 1}, {_SHORT[point]}",
-            ylabel=f"car-body {'lateral ' if lateral else ''}acceleration [{out['unit']}]",
-            limit_signs=() if ride else (1, -1),  # a ride-index limit is not an acceleration
-            peak=float(acc[it, point]),
-            peak_x=float(car_x[it, car]),
-            other=acc[:, other_point],
-            other_label=f"car {car + 1}, {_SHORT[other_point]}",
-            other_text=f"car {car + 1}, {_LOCATION[other_point]}",
-            other_peak=float(np.max(np.abs(acc[in_zone, other_point]), initial=0.0)),
-        )
-    out["peak_abs"] = abs(out["peak"])
-    out["wheel_kN"] = {f"wheel {w + 1}": res.wheel_force[:, w] / 1e3 for w in range(car * per_car, (car + 1) * per_car)}
-    out["x_wheel"] = {f"wheel {w + 1}": wheel_x[:, w] for w in range(car * per_car, (car + 1) * per_car)}
-    out["p0_kN"] = float(res.static_load[car * per_car] / 1e3)
-    out["x_girder"] = out["x"]
-    out["girder_mm"] = {f"girder {g + 1}": to_mm(res.girder_disp[:, g]) for g in range(res.girder_disp.shape[1])}
-    out["title"] = f"{rule['rule_id']}: {out['channel']}" + (
-        f", W = {out['ride_index']:.3f}" if out.get("ride_index") is not None else ""
-    )
-    return out
-
-
-def _sperling_of_channels(study, res, rule_id: str, zone, location: str, direction: str) -> np.ndarray:
-    """Worst-segment Sperling index of every car-body channel of the run for the rule ``rule_id`` (its segment,
-    overlap and window) [-]; :func:`settlecheck.analysis.indices.sperling_channels`."""
-    from settlecheck.analysis.indices import sperling_channels
-    from settlecheck.rules.evaluate import active_rules
-    from settlecheck.rules.registry import RuleRegistry
-
-    r = next(a.rule for a in active_rules(RuleRegistry.discover(), study.context.rp) if a.id == rule_id)
-    return sperling_channels(res, zone, location, r.segment_s, r.overlap, r.window, direction)
 
 
 SPATIAL_PARAMETERS = (

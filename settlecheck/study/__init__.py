@@ -18,9 +18,20 @@ from settlecheck.study.assemble import (
     validity_flags,
     without_not_evaluable,
 )
-from settlecheck.study.histories import governing_time_history
+from settlecheck.study.channels import GoverningChannel, governing_channel, worst_lateral_channel
+from settlecheck.study.histories import GoverningRun, governing_runs, governing_time_history
 from settlecheck.study.load_cases import load_case_notes, train_load_cases
+from settlecheck.study.modes import (
+    CarBodyFrequencies,
+    GirderFrequencies,
+    Mode,
+    car_body_modes,
+    damped_modes,
+    girder_frequency_rows,
+    vehicle_frequency_rows,
+)
 from settlecheck.study.refinement import refinement_checks
+from settlecheck.study.report_data import ReportData, report_data, with_governing_runs, with_report_data
 from settlecheck.study.run import cache_dir_of, identical_inputs, limit_verification_summary, run_study, speed_check
 from settlecheck.study.verdict import (
     BLOCKING_VALIDITY,
@@ -34,6 +45,22 @@ from settlecheck.study.verdict import (
 from settlecheck.study.verification import companion_ids, critical_rows
 
 __all__ = [
+    "GoverningRun",
+    "governing_runs",
+    "ReportData",
+    "report_data",
+    "with_governing_runs",
+    "with_report_data",
+    "GoverningChannel",
+    "governing_channel",
+    "worst_lateral_channel",
+    "CarBodyFrequencies",
+    "GirderFrequencies",
+    "Mode",
+    "car_body_modes",
+    "damped_modes",
+    "girder_frequency_rows",
+    "vehicle_frequency_rows",
     "BLOCKING_VALIDITY",
     "assemble",
     "cache_dir_of",
