@@ -235,3 +235,31 @@ def test_trains_with_identical_data_are_simulated_once(tmp_path):
     a = [c for c in r["critical"] if c["train"] == "CRH380A"]
     b = [c for c in r["critical"] if c["train"] == "CRH380A-again"]
     assert [x["critical_settlement_mm"] for x in a] == [x["critical_settlement_mm"] for x in b]
+
+
+def test_a_governing_run_reads_back_from_the_cache_bit_for_bit():
+    """The cache entry of a governing run (study.histories) holds every channel's bytes: the run read back equals
+    the run, field by field and bit for bit, and keeps its type (vertical or spatial)."""
+    import dataclasses
+
+    from settlecheck.analysis.spatial_simulate import SpatialResult
+    from settlecheck.study.histories import result_from_json, result_to_json
+
+    rng = np.random.default_rng(7)
+    res = SpatialResult(
+        *(rng.standard_normal(s) for s in ((5,), (5,), (5, 2, 3), (5, 2, 2), (5, 8), (5, 3), (5, 3), (5,), (8,))),
+        wheel_offset=rng.standard_normal(8),
+        car_centre_offset=rng.standard_normal(2),
+        speed=350 / 3.6,
+        label="case",
+        wheel_lateral_force=rng.standard_normal((5, 8)) * 1e4,
+        flange_clearance=float("inf"),
+    )
+    back = result_from_json(json.loads(json.dumps(result_to_json(res))))
+    assert type(back) is SpatialResult
+    for f in dataclasses.fields(res):
+        a, b = getattr(res, f.name), getattr(back, f.name)
+        if isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), f.name
+        else:
+            assert a == b, f.name

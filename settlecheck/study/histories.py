@@ -1,12 +1,13 @@
 """Full runs of the governing cases (the time histories written beside results.json and shown in the report),
 read from the study's result cache when there.
 
-A cached run is stored as JSON arrays (every float as Python's ``repr``, so it reads back bit for bit): the
-governing run of a cached study is not simulated again.
+A cached run is stored in its JSON cache entry with every array as its raw bytes (base64, with dtype and shape),
+so it reads back bit for bit: the governing run of a cached study is not simulated again.
 """
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 from dataclasses import dataclass
 
@@ -88,12 +89,12 @@ def run_key(study: StudyResult, case: Case) -> dict:
 
 
 def result_to_json(res: SimulationResult) -> dict:
-    """A run as JSON: its type and every field (arrays as ``{dtype, shape, data}``)."""
+    """A run as JSON: its type and every field (arrays as ``{dtype, shape, base64}`` of their C-order bytes)."""
     fields = {}
     for f in dataclasses.fields(res):
         v = getattr(res, f.name)
         if isinstance(v, np.ndarray):
-            v = {"dtype": str(v.dtype), "shape": list(v.shape), "data": v.ravel().tolist()}
+            v = {"dtype": v.dtype.str, "shape": list(v.shape), "base64": base64.b64encode(v.tobytes()).decode("ascii")}
         fields[f.name] = v
     return {"type": type(res).__name__, "fields": fields}
 
@@ -102,7 +103,7 @@ def result_from_json(data: dict) -> SimulationResult:
     """The run of :func:`result_to_json` (bit for bit)."""
     kwargs = {}
     for name, v in data["fields"].items():
-        if isinstance(v, dict) and set(v) == {"dtype", "shape", "data"}:
-            v = np.asarray(v["data"], dtype=v["dtype"]).reshape(v["shape"])
+        if isinstance(v, dict) and set(v) == {"dtype", "shape", "base64"}:
+            v = np.frombuffer(base64.b64decode(v["base64"]), dtype=v["dtype"]).reshape(v["shape"]).copy()
         kwargs[name] = v
     return RESULT_TYPES[data["type"]](**kwargs)
