@@ -107,3 +107,13 @@ def to_hours(t_s):
 def to_minutes(t_s):
     """Time [s] -> [min]."""
     return t_s / 60
+
+
+def to_gn(x):
+    """Bending stiffness [N m^2] -> [GN m^2]."""
+    return x / 1e9
+
+
+def to_tonne(m_kg):
+    """Mass [kg] (or mass per length [kg/m]) -> [t] ([t/m])."""
+    return m_kg / 1e3

@@ -10,6 +10,7 @@ from pathlib import Path
 import jinja2
 import markupsafe
 
+from settlecheck import units
 from settlecheck._resources import data_dir
 from settlecheck.report.document import limit_text, print_unit
 from settlecheck.report.outputs import atomic_path
@@ -72,6 +73,9 @@ def environment() -> jinja2.Environment:
         unit=print_unit,
         train=train_marker([]),
     )
+    # SI -> display units for the templates, the conversions of settlecheck.units (no bare factors in templates)
+    env.filters.update({f.__name__: f for f in (units.to_mm, units.to_kmh, units.to_kn, units.to_g, units.to_mn_per_m)})
+    env.filters.update({f.__name__: f for f in (units.to_kns_per_m, units.to_gn, units.to_tonne, units.to_ms)})
     return env
 
 

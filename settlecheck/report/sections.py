@@ -10,25 +10,26 @@ from __future__ import annotations
 
 from settlecheck.model.vehicle import HALF_VEHICLE_SHARE
 from settlecheck.study.modes import car_types
-from settlecheck.units import to_kmh, to_mm
+from settlecheck.units import to_kmh, to_kn, to_kns_per_m, to_mm, to_mn_per_m, to_ms
 
 VEHICLE_PARAMETERS = (
-    ("car_body_mass", "car-body mass M_c", "kg", 1.0, "{:,.0f}"),
-    ("car_body_pitch_inertia", "car-body pitch inertia J_c", "kg m²", 1.0, "{:,.0f}"),
-    ("bogie_mass", "bogie-frame mass M_t (one bogie)", "kg", 1.0, "{:,.0f}"),
-    ("bogie_pitch_inertia", "bogie pitch inertia J_t (one bogie)", "kg m²", 1.0, "{:,.0f}"),
-    ("wheelset_mass", "wheelset mass M_w (one wheelset)", "kg", 1.0, "{:,.0f}"),
-    ("primary_stiffness", "primary stiffness k_pz (per axle box)", "MN/m", 1e-6, "{:.3g}"),
-    ("primary_damping", "primary damping c_pz (per axle box)", "kN s/m", 1e-3, "{:.3g}"),
-    ("secondary_stiffness", "secondary stiffness k_sz (per bogie side)", "MN/m", 1e-6, "{:.3g}"),
-    ("secondary_damping", "secondary damping c_sz (per bogie side)", "kN s/m", 1e-3, "{:.3g}"),
-    ("half_bogie_spacing", "half bogie spacing l_c", "m", 1.0, "{:.3f}"),
-    ("half_wheelbase", "half wheelbase l_t", "m", 1.0, "{:.3f}"),
-    ("overhang_front", "front overhang (bogie centre to car end)", "m", 1.0, "{:.3f}"),
-    ("overhang_rear", "rear overhang (bogie centre to car end)", "m", 1.0, "{:.3f}"),
-    ("wheel_radius", "wheel rolling radius R_0", "m", 1.0, "{:.3f}"),
+    ("car_body_mass", "car-body mass M_c", "kg", float, "{:,.0f}"),
+    ("car_body_pitch_inertia", "car-body pitch inertia J_c", "kg m²", float, "{:,.0f}"),
+    ("bogie_mass", "bogie-frame mass M_t (one bogie)", "kg", float, "{:,.0f}"),
+    ("bogie_pitch_inertia", "bogie pitch inertia J_t (one bogie)", "kg m²", float, "{:,.0f}"),
+    ("wheelset_mass", "wheelset mass M_w (one wheelset)", "kg", float, "{:,.0f}"),
+    ("primary_stiffness", "primary stiffness k_pz (per axle box)", "MN/m", to_mn_per_m, "{:.3g}"),
+    ("primary_damping", "primary damping c_pz (per axle box)", "kN s/m", to_kns_per_m, "{:.3g}"),
+    ("secondary_stiffness", "secondary stiffness k_sz (per bogie side)", "MN/m", to_mn_per_m, "{:.3g}"),
+    ("secondary_damping", "secondary damping c_sz (per bogie side)", "kN s/m", to_kns_per_m, "{:.3g}"),
+    ("half_bogie_spacing", "half bogie spacing l_c", "m", float, "{:.3f}"),
+    ("half_wheelbase", "half wheelbase l_t", "m", float, "{:.3f}"),
+    ("overhang_front", "front overhang (bogie centre to car end)", "m", float, "{:.3f}"),
+    ("overhang_rear", "rear overhang (bogie centre to car end)", "m", float, "{:.3f}"),
+    ("wheel_radius", "wheel rolling radius R_0", "m", float, "{:.3f}"),
 )
-"""(CarData attribute, label, display unit, factor SI -> display unit, format) of the vehicle tables."""
+"""(CarData attribute, label, display unit, conversion SI -> display unit (:mod:`settlecheck.units`), format) of the
+vehicle tables."""
 
 
 def vehicle_tables(rp) -> list[dict]:
@@ -41,9 +42,9 @@ def vehicle_tables(rp) -> list[dict]:
             continue
         types = car_types(v, t.spec.cars)
         rows = []
-        for attr, label, unit, factor, fmt in VEHICLE_PARAMETERS:
+        for attr, label, unit, convert, fmt in VEHICLE_PARAMETERS:
             rows.append(
-                {"label": label, "unit": unit, "values": [fmt.format(getattr(c, attr) * factor) for _, c, _ in types]}
+                {"label": label, "unit": unit, "values": [fmt.format(convert(getattr(c, attr))) for _, c, _ in types]}
             )
         rows.append(
             {"label": "damper linearisation", "unit": "–", "values": [c.damping_linearisation for _, c, _ in types]}
@@ -62,7 +63,7 @@ def vehicle_tables(rp) -> list[dict]:
             "proxy": pv.proxy,
             "proxy_for": pv.proxy_for,
             "proxy_reason": pv.proxy_reason,
-            "static_wheel_load_kn": [c.static_wheel_load / 1e3 for _, c, _ in types],
+            "static_wheel_load_kn": [to_kn(c.static_wheel_load) for _, c, _ in types],
         }
         seen[v.id] = table
         tables.append(table)
@@ -76,7 +77,7 @@ def _support_row(rp) -> dict:
         return {
             "component": "fastener",
             "model": "discrete linear spring-dashpot per rail seat between rail and girder (or ground)",
-            "data": f"{f.id}: k_p = {f.stiffness / 1e6:.4g} MN/m, c_p = {f.damping / 1e3:.4g} kN s/m, "
+            "data": f"{f.id}: k_p = {to_mn_per_m(f.stiffness):.4g} MN/m, c_p = {to_kns_per_m(f.damping):.4g} kN s/m, "
             f"spacing {f.spacing:g} m",
         }
     parts = []
@@ -85,7 +86,7 @@ def _support_row(rp) -> dict:
             sec.region
             or f"{sec.from_x if sec.from_x is not None else '-inf'} to {sec.to_x if sec.to_x is not None else 'inf'} m"
         )
-        parts.append(f"{where}: {st.id} ({stack_layers_text(st)}; series {st.series_stiffness / 1e6:.4g} MN/m)")
+        parts.append(f"{where}: {st.id} ({stack_layers_text(st)}; series {to_mn_per_m(st.series_stiffness):.4g} MN/m)")
     return {
         "component": "rail supports",
         "model": "support stack per rail seat: up to three spring-dashpot layers with lumped masses between them, "
@@ -99,7 +100,7 @@ def stack_layers_text(st) -> str:
     """The layers of a support stack from the rail down, with stiffness [MN/m], damping [kN s/m] and the
     masses between them [kg]: "rail pad 65 MN/m, 75 kN s/m – 125.5 kg half sleeper – ..."."""
     return " – ".join(
-        f"{la.name} {la.stiffness / 1e6:.4g} MN/m, {la.damping / 1e3:.4g} kN s/m"
+        f"{la.name} {to_mn_per_m(la.stiffness):.4g} MN/m, {to_kns_per_m(la.damping):.4g} kN s/m"
         + (f" – {la.mass_below:g} kg {la.mass_below_name}".rstrip() if la.mass_below is not None else "")
         for la in st.layers
     )
@@ -123,7 +124,7 @@ def model_description(rp) -> list[dict]:
             "component": "rail",
             "model": f"Euler-Bernoulli beam (Hermite elements, {a.elements_per_bay} per fastener bay) on a moving "
             f"window {a.window_margin:g} m beyond the first and last wheel",
-            "data": f"{r.id}: EI = {r.bending_stiffness / 1e6:.3f} MN m², m = {r.mass_per_length:.2f} kg/m",
+            "data": f"{r.id}: EI = {to_mn_per_m(r.bending_stiffness):.3f} MN m², m = {r.mass_per_length:.2f} kg/m",
         },
         _support_row(rp),
         {
@@ -155,7 +156,7 @@ def model_description(rp) -> list[dict]:
             "model": f"rail: Newmark (γ = {a.rail_newmark_gamma:g}, β = {a.rail_newmark_beta:.6g}"
             + ("; trapezoidal rule" if a.rail_newmark_gamma == 0.5 else "; slightly dissipative")
             + "); vehicles and girders: Zhai's explicit two-step method (ψ = φ = 1/2)",
-            "data": f"Δt = {a.dt * 1e3:g} ms; output {a.output_rate:g} Hz (block averages)",
+            "data": f"Δt = {to_ms(a.dt):g} ms; output {a.output_rate:g} Hz (block averages)",
         },
     ]
 
@@ -190,7 +191,7 @@ def damping_assumptions(rp) -> list[dict]:
         rows.append(
             {
                 "part": f"fastener {f.id}",
-                "assumption": f"viscous c_p = {f.damping / 1e3:.4g} kN s/m per rail seat ({f.context})",
+                "assumption": f"viscous c_p = {to_kns_per_m(f.damping):.4g} kN s/m per rail seat ({f.context})",
             }
         )
     for st in dict((st.id, st) for st in rp.stacks).values():
@@ -198,7 +199,7 @@ def damping_assumptions(rp) -> list[dict]:
             {
                 "part": f"support stack {st.id}",
                 "assumption": "viscous dashpot in every layer, per rail seat: "
-                + "; ".join(f"{la.name} c = {la.damping / 1e3:.4g} kN s/m" for la in st.layers)
+                + "; ".join(f"{la.name} c = {to_kns_per_m(la.damping):.4g} kN s/m" for la in st.layers)
                 + f" ({st.context}); replaces the fastener {f.id}",
             }
         )
@@ -276,31 +277,31 @@ def project_description(rp) -> dict:
 
 
 SPATIAL_PARAMETERS = (
-    ("car_body_roll_inertia", "car-body roll inertia J_cx", "kg m²", 1.0, "{:,.0f}"),
-    ("car_body_yaw_inertia", "car-body yaw inertia J_cz", "kg m²", 1.0, "{:,.0f}"),
-    ("bogie_roll_inertia", "bogie roll inertia J_tx (one bogie)", "kg m²", 1.0, "{:,.0f}"),
-    ("bogie_yaw_inertia", "bogie yaw inertia J_tz (one bogie)", "kg m²", 1.0, "{:,.0f}"),
-    ("wheelset_roll_inertia", "wheelset roll inertia J_wx", "kg m²", 1.0, "{:,.0f}"),
-    ("wheelset_yaw_inertia", "wheelset yaw inertia J_wz", "kg m²", 1.0, "{:,.0f}"),
-    ("height_car_body", "car-body CG above rail top", "m", 1.0, "{:.3f}"),
-    ("height_bogie", "bogie-frame CG above rail top", "m", 1.0, "{:.3f}"),
-    ("primary_half_span", "lateral half span of the primary springs", "m", 1.0, "{:.3f}"),
-    ("primary_stiffness_x", "primary stiffness k_px (per axle box)", "MN/m", 1e-6, "{:.3g}"),
-    ("primary_stiffness_y", "primary stiffness k_py (per axle box)", "MN/m", 1e-6, "{:.3g}"),
-    ("arm_stiffness_x", "axle-box arm node, longitudinal", "MN/m", 1e-6, "{:.4g}"),
-    ("arm_stiffness_y", "axle-box arm node, lateral", "MN/m", 1e-6, "{:.4g}"),
-    ("primary_damper", "primary vertical damper, first slope (per box)", "kN s/m", 1e-3, "{:.4g}"),
-    ("secondary_half_span", "lateral half span of the air springs", "m", 1.0, "{:.3f}"),
-    ("secondary_stiffness_x", "secondary stiffness k_sx (per air spring)", "MN/m", 1e-6, "{:.3g}"),
-    ("secondary_stiffness_y", "secondary stiffness k_sy (per air spring)", "MN/m", 1e-6, "{:.3g}"),
-    ("lateral_damper", "secondary lateral damper, first slope", "kN s/m", 1e-3, "{:.4g}"),
-    ("lateral_damper_joint", "lateral damper series joint (0 = none)", "MN/m", 1e-6, "{:.4g}"),
-    ("yaw_damper", "anti-yaw damper, first slope (per bogie side)", "kN s/m", 1e-3, "{:.5g}"),
-    ("yaw_damper_joint", "anti-yaw damper series joint (0 = none)", "MN/m", 1e-6, "{:.4g}"),
-    ("anti_roll_stiffness", "anti-roll bar (per bogie)", "MN m/rad", 1e-6, "{:.4g}"),
-    ("traction_rod_stiffness", "traction rod (per bogie)", "MN/m", 1e-6, "{:.4g}"),
+    ("car_body_roll_inertia", "car-body roll inertia J_cx", "kg m²", float, "{:,.0f}"),
+    ("car_body_yaw_inertia", "car-body yaw inertia J_cz", "kg m²", float, "{:,.0f}"),
+    ("bogie_roll_inertia", "bogie roll inertia J_tx (one bogie)", "kg m²", float, "{:,.0f}"),
+    ("bogie_yaw_inertia", "bogie yaw inertia J_tz (one bogie)", "kg m²", float, "{:,.0f}"),
+    ("wheelset_roll_inertia", "wheelset roll inertia J_wx", "kg m²", float, "{:,.0f}"),
+    ("wheelset_yaw_inertia", "wheelset yaw inertia J_wz", "kg m²", float, "{:,.0f}"),
+    ("height_car_body", "car-body CG above rail top", "m", float, "{:.3f}"),
+    ("height_bogie", "bogie-frame CG above rail top", "m", float, "{:.3f}"),
+    ("primary_half_span", "lateral half span of the primary springs", "m", float, "{:.3f}"),
+    ("primary_stiffness_x", "primary stiffness k_px (per axle box)", "MN/m", to_mn_per_m, "{:.3g}"),
+    ("primary_stiffness_y", "primary stiffness k_py (per axle box)", "MN/m", to_mn_per_m, "{:.3g}"),
+    ("arm_stiffness_x", "axle-box arm node, longitudinal", "MN/m", to_mn_per_m, "{:.4g}"),
+    ("arm_stiffness_y", "axle-box arm node, lateral", "MN/m", to_mn_per_m, "{:.4g}"),
+    ("primary_damper", "primary vertical damper, first slope (per box)", "kN s/m", to_kns_per_m, "{:.4g}"),
+    ("secondary_half_span", "lateral half span of the air springs", "m", float, "{:.3f}"),
+    ("secondary_stiffness_x", "secondary stiffness k_sx (per air spring)", "MN/m", to_mn_per_m, "{:.3g}"),
+    ("secondary_stiffness_y", "secondary stiffness k_sy (per air spring)", "MN/m", to_mn_per_m, "{:.3g}"),
+    ("lateral_damper", "secondary lateral damper, first slope", "kN s/m", to_kns_per_m, "{:.4g}"),
+    ("lateral_damper_joint", "lateral damper series joint (0 = none)", "MN/m", to_mn_per_m, "{:.4g}"),
+    ("yaw_damper", "anti-yaw damper, first slope (per bogie side)", "kN s/m", to_kns_per_m, "{:.5g}"),
+    ("yaw_damper_joint", "anti-yaw damper series joint (0 = none)", "MN/m", to_mn_per_m, "{:.4g}"),
+    ("anti_roll_stiffness", "anti-roll bar (per bogie)", "MN m/rad", to_mn_per_m, "{:.4g}"),
+    ("traction_rod_stiffness", "traction rod (per bogie)", "MN/m", to_mn_per_m, "{:.4g}"),
 )
-"""(SpatialCarData attribute, label, display unit, factor SI -> display unit, format) of the spatial tables."""
+"""(SpatialCarData attribute, label, display unit, conversion SI -> display unit, format) of the spatial tables."""
 
 
 def _spatial_sets(rp) -> list:
@@ -333,8 +334,8 @@ def spatial_vehicle_tables(rp) -> list[dict]:
     tables = []
     for sp in _spatial_sets(rp):
         rows = [
-            {"label": label, "unit": unit, "value": fmt.format(getattr(sp.car, attr) * factor)}
-            for attr, label, unit, factor, fmt in SPATIAL_PARAMETERS
+            {"label": label, "unit": unit, "value": fmt.format(convert(getattr(sp.car, attr)))}
+            for attr, label, unit, convert, fmt in SPATIAL_PARAMETERS
         ]
         rows.append({"label": "rolling-circle spacing 2 b₀", "unit": "m", "value": f"{sp.rolling_circle_spacing:.3f}"})
         pv = sp.provenance
@@ -419,15 +420,16 @@ def spatial_model_description(rp) -> list[dict]:
             "model": "two rails, each an Euler-Bernoulli beam in vertical and lateral bending (Hermite elements, "
             f"{a.elements_per_bay} per fastener bay) on a moving window {a.window_margin:g} m beyond the first "
             "and last wheel; rail torsion not modelled",
-            "data": f"{r.id}: EI_y = {r.bending_stiffness / 1e6:.3f} MN m², EI_z = "
-            f"{a.rail_lateral_bending_stiffness / 1e6:.3f} MN m², m = {r.mass_per_length:.2f} kg/m",
+            "data": f"{r.id}: EI_y = {to_mn_per_m(r.bending_stiffness):.3f} MN m², EI_z = "
+            f"{to_mn_per_m(a.rail_lateral_bending_stiffness):.3f} MN m², m = {r.mass_per_length:.2f} kg/m",
         },
         {
             "component": "fastener",
             "model": "discrete linear spring-dashpots per rail seat, vertical (rail to girder or ground) and "
             "lateral (rail to rigid support)",
-            "data": f"{f.id}: vertical k = {f.stiffness / 1e6:.4g} MN/m, c = {f.damping / 1e3:.4g} kN s/m; lateral "
-            f"k = {a.fastener_lateral_stiffness / 1e6:.4g} MN/m, c = {a.fastener_lateral_damping / 1e3:.4g} kN s/m "
+            "data": f"{f.id}: vertical k = {to_mn_per_m(f.stiffness):.4g} MN/m, c = {to_kns_per_m(f.damping):.4g} "
+            f"kN s/m; lateral k = {to_mn_per_m(a.fastener_lateral_stiffness):.4g} MN/m, c = "
+            f"{to_kns_per_m(a.fastener_lateral_damping):.4g} kN s/m "
             "(standard-track values of Zhai 2020, not verified for this fastener); spacing "
             f"{f.spacing:g} m",
         },
@@ -460,7 +462,7 @@ def spatial_model_description(rp) -> list[dict]:
             "model": f"rails: Newmark (γ = {a.rail_newmark_gamma:g}, β = {a.rail_newmark_beta:.6g}), normal force "
             "implicit in the vertical rail, lateral creep force implicit in the lateral rail velocity; vehicles and "
             "girders: Zhai's explicit two-step method (ψ = φ = 1/2)",
-            "data": f"Δt = {a.dt * 1e3:g} ms; output {a.output_rate:g} Hz (block averages)",
+            "data": f"Δt = {to_ms(a.dt):g} ms; output {a.output_rate:g} Hz (block averages)",
         },
     ]
 
@@ -476,8 +478,8 @@ def spatial_damping_assumptions(rp) -> list[dict]:
     rows.append(
         {
             "part": f"fastener {f.id}",
-            "assumption": f"viscous, vertical c = {f.damping / 1e3:.4g} kN s/m, lateral c = "
-            f"{a.fastener_lateral_damping / 1e3:.4g} kN s/m per rail seat",
+            "assumption": f"viscous, vertical c = {to_kns_per_m(f.damping):.4g} kN s/m, lateral c = "
+            f"{to_kns_per_m(a.fastener_lateral_damping):.4g} kN s/m per rail seat",
         }
     )
     rows.append({"part": f"rail {rp.rail.id}", "assumption": "no material damping of the rails themselves"})
