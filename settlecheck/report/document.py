@@ -17,7 +17,7 @@ from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
 from settlecheck.report.transition import transition_section
 from settlecheck.study import timestamp
-from settlecheck.units import to_mm
+from settlecheck.units import kmh_key, to_mm
 
 SECTIONS = (
     ("headline", "Admissible settlement and verdict"),
@@ -92,54 +92,78 @@ def print_unit(u: str) -> str:
 _unit = print_unit
 
 
-def _index_panels(res: dict) -> list[dict]:
-    """Per train: one grid figure, rows = dynamic rules, columns = girder lines; utilisation per speed."""
-    dyn = [r for r in res["rules"] if r["kind"] == "dynamic"]
-    lines = list(dict.fromkeys(c["girder"] for c in res["cases"]))
+@dataclass(frozen=True)
+class _GridPoint:
+    """One grid value of a rule in display form, as results.json's ``cases`` list it."""
+
+    train: str
+    line: str
+    speed_kmh: float
+    settlement_mm: float
+    value: float  # [the rule's unit]
+
+
+def _grid_points(study, rule) -> list[_GridPoint]:
+    """Every grid value of the active rule ``rule`` over the groups and realizations (settlement [mm], value in the
+    rule's unit: the conversions of results.json)."""
+    return [
+        _GridPoint(g.train, g.line, kmh_key(g.speed), float(to_mm(row.settlement)), rule.to_unit(row.rules[rule.id]))
+        for g in study.groups
+        for b in g.realizations
+        for row in b.grid
+        if rule.id in row.rules
+    ]
+
+
+def _index_panels(study) -> list[dict]:
+    """Per train: one grid figure, rows = dynamic rules, columns = girder lines; utilisation per speed (worst
+    realization at each settlement), read from the typed groups and characteristic rows."""
+    with_grid = [g for g in study.groups if any(b.grid for b in g.realizations)]
+    lines = list(dict.fromkeys(g.line for g in with_grid))
+    characteristic: dict[tuple, object] = {}
+    for c in study.characteristic:
+        characteristic.setdefault((c.train, c.line, c.rule_id, kmh_key(c.speed)), c)
+    points = {a.id: _grid_points(study, a) for a in study.rules if a.kind == "dynamic"}
     out = []
-    for train in dict.fromkeys(c["train"] for c in res["cases"]):
-        cases = [c for c in res["cases"] if c["train"] == train]
+    for train in dict.fromkeys(g.train for g in with_grid):
+        speeds = sorted({kmh_key(g.speed) for g in with_grid if g.train == train})
         panels, rules = [], []
-        for rule in dyn:
-            rid = rule["rule_id"]
-            if not any(rid in c["rules"] for c in cases):
+        for a in (a for a in study.rules if a.kind == "dynamic"):
+            mine = [p for p in points[a.id] if p.train == train]
+            if not mine:
                 continue
-            rules.append(rid)
+            rules.append(a.id)
+            limit = a.to_unit(a.limit_si)
             for line in lines:
                 series, crit = {}, {}
-                for v in sorted({c["speed_kmh"] for c in cases}):
-                    pts = [c for c in cases if c["girder"] == line and c["speed_kmh"] == v and rid in c["rules"]]
+                for v in speeds:
+                    pts = [p for p in mine if p.line == line and p.speed_kmh == v]
                     if not pts:
                         continue
-                    d = sorted({p["settlement_mm"] for p in pts})
-                    worst = [max(p["rules"][rid] for p in pts if p["settlement_mm"] == x) for x in d]
+                    d = sorted({p.settlement_mm for p in pts})
+                    worst = [max(p.value for p in pts if p.settlement_mm == x) for x in d]
                     label = f"{v:g} km/h"
-                    series[label] = (np.array(d), np.array(worst) / rule["limit"])
-                    ch = next(
-                        (
-                            c
-                            for c in res["characteristic"]
-                            if c["train"] == train
-                            and c["girder"] == line
-                            and c["rule_id"] == rid
-                            and c["speed_kmh"] == v
-                        ),
-                        None,
-                    )
-                    crit[label] = None if ch is None else ch["critical_settlement_mm"]
+                    series[label] = (np.array(d), np.array(worst) / limit)
+                    ch = characteristic.get((train, line, a.id, v))
+                    crit[label] = None if ch is None else _mm(ch.settlement)
                 panels.append(
                     None
                     if not series
                     else {
-                        "title": f"{textwrap.shorten(rule['title'], 48, placeholder=' …')}\nline {line}",
+                        "title": f"{textwrap.shorten(a.rule.title, 48, placeholder=' …')}\nline {line}",
                         "series": series,
                         "critical": crit,
-                        "limit_label": limit_text(rule["limit"], rule["unit"], prose=True),
+                        "limit_label": limit_text(limit, a.rule.unit, prose=True),
                     }
                 )
         if panels:
             out.append({"train": train, "rules": rules, "lines": lines, "panels": panels})
     return out
+
+
+def _mm(x_m: float | None) -> float | None:
+    """A settlement [m] in mm as results.json writes it (None stays None)."""
+    return None if x_m is None else float(to_mm(x_m))
 
 
 def _excitation_figures(num, exc: dict | None, rp) -> list:
@@ -187,10 +211,10 @@ def _excitation_figures(num, exc: dict | None, rp) -> list:
     return exc_figs
 
 
-def _index_figures(num, res: dict) -> list:
+def _index_figures(num, study) -> list:
     """One numbered utilisation-grid figure per train."""
     index_figs = []
-    for f in _index_panels(res):
+    for f in _index_panels(study):
         nl = len(f["lines"])
         ncols = 2 if nl == 1 and len(f["rules"]) > 1 else nl  # one girder line: the rules side by side, two per row
         per_fig = INDEX_ROWS_PER_FIGURE * (ncols if nl == 1 else 1)  # rules per figure (a row is one rule per line)
@@ -301,14 +325,14 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
         "settlement.",
         "headline",
     )
-    if res["admissible_speeds"]:
+    if study.admissible_speeds:
         num.table(
             "admissible",
             "Admissible speed per train and girder line at the design settlement (every evaluated rule holds).",
             "headline",
         )
     num.table("static", "Static code limits on the settlement pattern at the design settlement.", "headline")
-    if res["design_check"]["outcomes"]:
+    if study.design_check.outcomes:
         num.table(
             "design",
             "Dynamic rules at the design settlement: the case of highest utilisation of each rule (worst realization).",
@@ -364,16 +388,16 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
             f"{limit_text(r['limit'], r['unit'], prose=True)}).",
             "critical",
         )
-    if res["design_check"]["outcomes"]:
+    if study.design_check.outcomes:
         num.table("design_all", "Every dynamic rule and case at the design settlement (worst realization).", "critical")
     top = max(ln["range_mm"][1] for ln in ctx["lines"])
     sens = sensitivity.build(res, num, top, study.characteristic_k)
-    index_figs = _index_figures(num, res)
+    index_figs = _index_figures(num, study)
     history = _history(num, study, res)
     transition = transition_section(num, study)
     num.table("provenance", "Data sets and their provenance.", "inputs")
     num.table("numerics", "Numerical settings.", "numerics")
-    if res["verification"]:
+    if study.verification:
         num.table("verification", "Verification of the superposition by full nonlinear runs.", "numerics")
     if ctx["refinement"]:
         num.table(
@@ -387,7 +411,7 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
     for s in secs:
         s["figures"] = [f for f in num.figures.values() if f["section"] == s["id"]]
         s["tables"] = [t for t in num.tables.values() if t["section"] == s["id"]]
-    generated = res["generated"]
+    generated = study.generated
     data_sets = ctx["data_sets"] + (sections.spatial_data_sets(rp) if spatial else [])
     rules = [
         {**r, "evidence_label": EVIDENCE.get(r["evidence"], r["evidence"]), "unit_text": _unit(r["unit"])}
@@ -426,7 +450,7 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
         "vehicle_tables": vtabs,
         "spatial_vehicle_tables": stabs,
         "damping": sections.spatial_damping_assumptions(rp) if spatial else sections.damping_assumptions(rp),
-        "load_cases": sections.load_cases(rp, len(res["seeds"]["realizations"])),
+        "load_cases": sections.load_cases(rp, len(study.seeds.realizations)),
         "execution": res.get("execution", {}),
         "sensitivity": sens,
         "data_sets": data_sets,
