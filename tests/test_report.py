@@ -414,6 +414,7 @@ DERIVATIONS = {
     "settlecheck.study.refinement": "*",
     "settlecheck.study.report_data": ("report_data", "governing_runs"),
     "settlecheck.rules.evaluate": ("active_rules",),
+    "settlecheck.analysis.excitation_study": ("excitation_data",),
 }
 """The index functions, the eigen-analysis and the study's report-data steps."""
 
@@ -450,9 +451,10 @@ def _forbid(monkeypatch, targets: dict) -> int:
 
 def test_report_of_a_finished_study_only_reads(report_dir, monkeypatch):
     """The study computes what the report shows (governing runs and channels, refinement runs, natural
-    frequencies), cached with it: the quick sample's study from the cache with its report data needs no simulation,
-    and its report renders with every simulation entry point, index function and eigen-analysis replaced by one
-    that raises - the same report.html as the command line wrote, apart from the cache statistics."""
+    frequencies, excitation study), cached with it: the quick sample's study from the cache with its report data
+    needs no simulation, and its report renders with every simulation entry point, index function, eigen-analysis
+    and excitation study replaced by one that raises - the same report.html as the command line wrote, apart from
+    the cache statistics."""
     import settlecheck
     from settlecheck.analysis.threads import one_blas_thread
     from settlecheck.report.context import build_context
@@ -462,12 +464,12 @@ def test_report_of_a_finished_study_only_reads(report_dir, monkeypatch):
     monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
     rp = settlecheck.load_project(report_dir / "quick.toml")
     assert _forbid(monkeypatch, SIMULATION_ENTRY_POINTS) >= 6
-    study = with_report_data(settlecheck.run_study(rp, jobs=1, progress=False))  # every run from the cache
+    with one_blas_thread():  # as settlecheck.write_report: the same rounding in the excitation study
+        study = with_report_data(settlecheck.run_study(rp, jobs=1, progress=False))  # every run from the cache
     assert study.report.history is not None and len(study.report.refinement) == 3
     assert study.report.girder_frequencies and study.report.vehicle_frequencies
     assert _forbid(monkeypatch, DERIVATIONS) >= 20
-    with one_blas_thread():  # as settlecheck.write_report: the excitation figures' rounding
-        html = render_html(build_context(study))
+    html = render_html(build_context(study))
     written = (report_dir / "out" / "report.html").read_text()
     # the report cites the typed channel and the refinement rows, and otherwise equals the first report
     assert study.report.history.channel in html and "Time-step halving and element refinement" in html

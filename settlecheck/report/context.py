@@ -1,14 +1,14 @@
 """The report's context: a plain dictionary built from the study before a single render.
 
 No HTML here: the templates in ``templates/`` do the markup; this module gathers numbers, tables and
-figures (SVG strings), and every value shown comes from ``results.json``.
+figures (SVG strings), and every value shown comes from ``results.json`` or the study's typed report data
+(:class:`settlecheck.study.report_data.ReportData`).
 """
 
 from __future__ import annotations
 
 from settlecheck import MODEL_VERSION, __version__
 from settlecheck.analysis.context import lateral_spectra_in_use
-from settlecheck.analysis.excitation_study import excitation_data
 from settlecheck.config._schema import to_dict
 from settlecheck.config.project import SPATIAL_ONLY_ANALYSIS_KEYS
 from settlecheck.report.axle_load import add_forces
@@ -132,7 +132,7 @@ def build_context(study, pdf_note: str | None = None) -> dict:
     add_forces(res, study)  # display only: H and its limit in kN beside the ratio
     rp = study.context.rp
     p = rp.project
-    exc = excitation_data(study.context)
+    exc = study.report.excitation
     speeds_kmh = sorted({f"{to_kmh(v):g}" for t in rp.trains for v in t.spec.speed_list}, key=float)
     deformation = [{"line": ln["line"], "rows": ln["deformation"]} for ln in exc["lines"]]
     irregularity = [{k: v for k, v in irr.items() if not k.startswith("_")} for irr in exc["irregularity"][:1]]

@@ -1,7 +1,7 @@
 """Everything the report shows beyond results.json, computed by the study so that the report only reads: the
 governing runs of every train, the governing channel of the governing run and the lateral rule of highest
-utilisation in it, the time-step halving and element refinement of the governing case, and the natural
-frequencies of the cars and girders.
+utilisation in it, the time-step halving and element refinement of the governing case, the natural frequencies of
+the cars and girders, and the excitation study (rail deformation, irregularity samples).
 
 :func:`with_report_data` returns the study with :attr:`~settlecheck.results.StudyResult.report` set. The runs
 come from the study's result cache when there (:mod:`settlecheck.study.histories`, the refinement values
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from settlecheck.analysis.excitation_study import excitation_data
 from settlecheck.analysis.threshold import REACHED
 from settlecheck.results import RefinementRow, StudyResult
 from settlecheck.study.channels import GoverningChannel, governing_channel, worst_lateral_channel
@@ -46,6 +47,9 @@ class ReportData:
         Vertical modes of every girder type.
     vehicle_frequencies : tuple of CarBodyFrequencies
         Car-body bounce and pitch modes per train and car type.
+    excitation : dict
+        :func:`settlecheck.analysis.excitation_study.excitation_data` of the study: rail deformation per line and
+        irregularity samples (the excitation figures and tables).
     """
 
     governing_runs: tuple[GoverningRun, ...]
@@ -55,6 +59,7 @@ class ReportData:
     refinement: tuple[RefinementRow, ...]
     girder_frequencies: tuple[GirderFrequencies, ...]
     vehicle_frequencies: tuple[CarBodyFrequencies, ...]
+    excitation: dict
 
 
 def with_governing_runs(study: StudyResult) -> StudyResult:
@@ -95,4 +100,5 @@ def report_data(study: StudyResult) -> ReportData:
         refinement=refinement_checks(study, run.result if same else None),
         girder_frequencies=girder_frequency_rows(rp),
         vehicle_frequencies=vehicle_frequency_rows(rp),
+        excitation=excitation_data(study.context),
     )
