@@ -415,6 +415,7 @@ DERIVATIONS = {
     "settlecheck.study.report_data": ("report_data", "governing_runs"),
     "settlecheck.rules.evaluate": ("active_rules",),
     "settlecheck.analysis.excitation_study": ("excitation_data",),
+    "settlecheck.study.axle_load": "*",
 }
 """The index functions, the eigen-analysis and the study's report-data steps."""
 

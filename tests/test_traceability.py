@@ -298,6 +298,7 @@ def test_wheelset_lateral_force_in_kn_beside_its_limit_in_kn():
 
     from settlecheck.report.axle_load import add_forces
     from settlecheck.rules.model import load_ruleset_file
+    from settlecheck.study.axle_load import axle_load_limits
 
     rp = load_project(SAMPLES / "quick.toml")
     h = next(r for r in load_ruleset_file(ROOT / "rules" / "gbt5599-2019.toml").rule if r.id == "CN.GB5599_2019.H")
@@ -306,7 +307,10 @@ def test_wheelset_lateral_force_in_kn_beside_its_limit_in_kn():
     axle = {"constant_kN": 15.0, "axle_load_factor": 1 / 3, "form": h.limit_form}
     out = {"train": "CRH380A", "rule_id": h.id, "value": 0.5, "limit": 1.0}
     res = {"rules": [{"rule_id": h.id, "axle_load_limit": axle}], "design_check": {"outcomes": [out]}}
-    add_forces(res, SimpleNamespace(context=SimpleNamespace(rp=rp, spatial={})))
+    study = SimpleNamespace(context=SimpleNamespace(rp=rp, spatial={}), rules=(SimpleNamespace(id=h.id, rule=h),))
+    (limit,) = axle_load_limits(study)  # the study's: P0 and the limit in N
+    assert limit.train == "CRH380A" and limit.uniform and limit.limit[1] == pytest.approx(58.333e3, rel=1e-4)
+    add_forces(res, (limit,))
     row = res["rules"][0]["axle_limits"][0]
     assert row["uniform"] and row["p0_kN"][0] == pytest.approx(130.0, rel=1e-3)
     assert out["force_kN"] == pytest.approx(29.17, rel=1e-3) and out["force_limit_kN"] == pytest.approx(58.33, rel=1e-3)

@@ -1,70 +1,44 @@
 """Limits the code writes as constant + factor x P0 (GB/T 5599 wheelset lateral force H): the index is H over each
-wheelset's own limit, so the report adds H and the limit in kN, per train, beside the ratio."""
+wheelset's own limit, so the report prints H and the limit in kN, per train, beside the ratio. The axle loads and
+limits are the study's (:mod:`settlecheck.study.axle_load`); here they only become display values."""
 
 from __future__ import annotations
 
-import numpy as np
-
-from settlecheck.units import KN
-
-UNIFORM_RTOL = 1e-9
-"""Relative spread below which the wheelsets of a train share one limit [-]."""
+from settlecheck.units import to_kn
 
 
-def wheelset_axle_loads(study) -> dict[str, np.ndarray]:
-    """Static axle load P0 of every wheelset of every train {label: (n_wheelsets,)} [N]: the spatial train's
-    wheel loads (the runs' own), or for the vertical model twice the static wheel load of each car."""
-    ctx = study.context
-    out = {}
-    for t in ctx.rp.trains:
-        label = t.spec.name
-        if label in (ctx.spatial or {}):
-            out[label] = np.asarray(ctx.spatial[label][0].static_load).reshape(-1, 2).sum(axis=1)
-        else:
-            cars = t.vehicle.car_sequence(t.spec.cars)
-            out[label] = np.array([2.0 * c.static_wheel_load for c in cars for _ in range(4)])
-    return out
-
-
-def axle_load_limits(axle: dict, loads: dict[str, np.ndarray]) -> list[dict]:
-    """Per train the force limit constant + factor x P0 of its wheelsets.
-
-    Parameters
-    ----------
-    axle : dict
-        ``axle_load_limit`` of a rule in results.json (``constant_kN``, ``axle_load_factor``, ``form``).
-    loads : dict
-        :func:`wheelset_axle_loads` [N].
-
-    Returns
-    -------
-    list of dict
-        ``train``, ``p0_kN`` and ``limit_kN`` as (min, max) [kN], ``uniform`` (one limit for all wheelsets).
-    """
-    out = []
-    for train, p0 in loads.items():
-        lim = axle["constant_kN"] * KN + axle["axle_load_factor"] * p0
-        out.append(
+def axle_limit_rows(limits) -> dict[str, list[dict]]:
+    """Rule id -> per train ``train``, ``p0_kN`` and ``limit_kN`` as (min, max) [kN] and ``uniform``, from the
+    study's :class:`~settlecheck.study.axle_load.AxleLoadLimit` rows."""
+    out: dict[str, list[dict]] = {}
+    for a in limits:
+        out.setdefault(a.rule_id, []).append(
             {
-                "train": train,
-                "p0_kN": (float(p0.min()) / KN, float(p0.max()) / KN),
-                "limit_kN": (float(lim.min()) / KN, float(lim.max()) / KN),
-                "uniform": bool(np.ptp(lim) <= UNIFORM_RTOL * lim.max()),
+                "train": a.train,
+                "p0_kN": (to_kn(a.axle_load[0]), to_kn(a.axle_load[1])),
+                "limit_kN": (to_kn(a.limit[0]), to_kn(a.limit[1])),
+                "uniform": a.uniform,
             }
         )
     return out
 
 
-def add_forces(res: dict, study) -> None:
+def add_forces(res: dict, limits) -> None:
     """Add, in place, to the display copy of results.json: ``axle_limits`` to every rule with an axle-load limit and
-    ``force_kN``, ``force_limit_kN`` (H and its limit [kN]) to its design outcomes of a train whose wheelsets share
-    one limit (``force_note`` when they do not)."""
-    rules = {r["rule_id"]: r for r in res["rules"] if r.get("axle_load_limit")}
-    if not rules:
-        return
-    loads = wheelset_axle_loads(study)
-    for r in rules.values():
-        r["axle_limits"] = axle_load_limits(r["axle_load_limit"], loads)
+    ``force_kN``, ``force_limit_kN`` (H and its limit [kN]: the ratio and its limit 1 times the train's force limit)
+    to its design outcomes of a train whose wheelsets share one limit (``force_note`` when they do not).
+
+    Parameters
+    ----------
+    res : dict
+        The display copy of results.json.
+    limits : tuple of AxleLoadLimit
+        :attr:`settlecheck.study.report_data.ReportData.axle_limits`.
+    """
+    rows = axle_limit_rows(limits)
+    rules = {r["rule_id"]: r for r in res["rules"] if r["rule_id"] in rows}
+    for rid, r in rules.items():
+        r["axle_limits"] = rows[rid]
     for o in res["design_check"]["outcomes"]:
         r = rules.get(o["rule_id"])
         if r is None or o["value"] is None:

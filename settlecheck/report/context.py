@@ -129,7 +129,7 @@ def build_context(study, pdf_note: str | None = None) -> dict:
         Why the PDF could not be written.
     """
     res = study.to_json()
-    add_forces(res, study)  # display only: H and its limit in kN beside the ratio
+    add_forces(res, study.report.axle_limits)  # display only: H and its limit in kN beside the ratio
     rp = study.context.rp
     p = rp.project
     exc = study.report.excitation

@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 from settlecheck.analysis.excitation_study import excitation_data
 from settlecheck.analysis.threshold import REACHED
 from settlecheck.results import RefinementRow, StudyResult
+from settlecheck.study.axle_load import AxleLoadLimit, axle_load_limits
 from settlecheck.study.channels import GoverningChannel, governing_channel, worst_lateral_channel
 from settlecheck.study.histories import GoverningRun, governing_runs
 from settlecheck.study.modes import (
@@ -47,6 +48,8 @@ class ReportData:
         Vertical modes of every girder type.
     vehicle_frequencies : tuple of CarBodyFrequencies
         Car-body bounce and pitch modes per train and car type.
+    axle_limits : tuple of AxleLoadLimit
+        Per rule with a limit constant + factor x P0 and per train: the axle loads and force limits [N].
     excitation : dict
         :func:`settlecheck.analysis.excitation_study.excitation_data` of the study: rail deformation per line and
         irregularity samples (the excitation figures and tables).
@@ -59,6 +62,7 @@ class ReportData:
     refinement: tuple[RefinementRow, ...]
     girder_frequencies: tuple[GirderFrequencies, ...]
     vehicle_frequencies: tuple[CarBodyFrequencies, ...]
+    axle_limits: tuple[AxleLoadLimit, ...]
     excitation: dict
 
 
@@ -100,5 +104,6 @@ def report_data(study: StudyResult) -> ReportData:
         refinement=refinement_checks(study, run.result if same else None),
         girder_frequencies=girder_frequency_rows(rp),
         vehicle_frequencies=vehicle_frequency_rows(rp),
+        axle_limits=axle_load_limits(study),
         excitation=excitation_data(study.context),
     )
