@@ -7,6 +7,8 @@ figures (SVG strings), and every value shown comes from ``results.json`` or the 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from settlecheck import MODEL_VERSION, __version__
 from settlecheck.analysis.context import lateral_spectra_in_use
 from settlecheck.config._schema import to_dict
@@ -14,7 +16,7 @@ from settlecheck.config.project import SPATIAL_ONLY_ANALYSIS_KEYS
 from settlecheck.report.axle_load import add_forces
 from settlecheck.report.document import build_document
 from settlecheck.report.sections import stack_layers_text
-from settlecheck.units import to_kmh, to_mm
+from settlecheck.units import kmh_key, to_kmh, to_mm
 
 
 def _provenance(kind: str, d) -> dict:
@@ -84,36 +86,52 @@ def numerical_settings(analysis, method: str) -> list[tuple[str, object]]:
     return [*rows, ("method", f"{method}{note}")]
 
 
-def _critical_tables(res: dict) -> list[dict]:
-    """One table per dynamic rule: rows trains, columns (girder, speed) - like the paper's Table 3."""
-    rows = res["characteristic"]
-    by_key = {(r["rule_id"], r["train"], r["girder"], r["speed_kmh"]): r for r in rows}
-    rules: dict[str, dict] = {}
-    for r in res["rules"]:
-        rules.setdefault(r["rule_id"], r)
+@dataclass(frozen=True)
+class CriticalCell:
+    """One cell of a critical-settlement table: a characteristic d* in display form (as results.json writes it)."""
+
+    girder: str
+    speed_kmh: float
+    status: str
+    critical_settlement_mm: float | None
+
+
+def _critical_tables(study, rules: list[dict]) -> list[dict]:
+    """One table per dynamic rule: rows trains, columns (girder, speed) - like the paper's Table 3; from the typed
+    characteristic rows. ``rules`` are results.json's rule records (the table's heading)."""
+    cells = {}
+    for c in study.characteristic:
+        cell = CriticalCell(
+            c.line, kmh_key(c.speed), c.critical.status, None if c.settlement is None else to_mm(c.settlement)
+        )
+        cells.setdefault((c.rule_id, c.train, cell.girder, cell.speed_kmh), cell)
+    by_id: dict[str, dict] = {}
+    for r in rules:
+        by_id.setdefault(r["rule_id"], r)
     tables = []
-    for rid in sorted({r["rule_id"] for r in rows}):
-        sub = [r for r in rows if r["rule_id"] == rid]
-        cols = sorted({(r["girder"], r["speed_kmh"]) for r in sub})
-        trains = list(dict.fromkeys(r["train"] for r in sub))
-        body = [{"train": t, "cells": [by_key.get((rid, t, *col)) for col in cols]} for t in trains]
-        tables.append({"rule": rules[rid], "columns": cols, "rows": body})
+    for rid in sorted({c.rule_id for c in study.characteristic}):
+        sub = [c for c in study.characteristic if c.rule_id == rid]
+        cols = sorted({(c.line, kmh_key(c.speed)) for c in sub})
+        trains = list(dict.fromkeys(c.train for c in sub))
+        body = [{"train": t, "cells": [cells.get((rid, t, *col)) for col in cols]} for t in trains]
+        tables.append({"rule": by_id[rid], "columns": cols, "rows": body})
     return tables
 
 
-def _design_worst(outcomes: list[dict]) -> list[dict]:
-    """Per dynamic rule (in rule order): the outcome of highest utilisation, the number of cases and failures."""
-    per: dict[str, list[dict]] = {}
-    for o in outcomes:
-        if o["status"] != "not-applicable":
-            per.setdefault(o["rule_id"], []).append(o)
+def _design_worst(study, outcomes: list[dict]) -> list[dict]:
+    """Per dynamic rule (in rule order): the outcome of highest utilisation, the number of cases and failures; the
+    selection reads the typed outcomes, the rows shown are their display copies ``outcomes`` (same order)."""
+    per: dict[str, list] = {}
+    for typed, shown in zip(study.design_check.outcomes, outcomes):
+        if typed.status != "not-applicable":
+            per.setdefault(typed.rule_id, []).append((typed, shown))
     return [
         {
-            "outcome": max(os_, key=lambda o: -1.0 if o["utilisation"] is None else o["utilisation"]),
-            "count": len(os_),
-            "failing": sum(o["status"] == "fail" for o in os_),
+            "outcome": max(pairs, key=lambda p: -1.0 if p[0].utilisation is None else p[0].utilisation)[1],
+            "count": len(pairs),
+            "failing": sum(p[0].status == "fail" for p in pairs),
         }
-        for os_ in per.values()
+        for pairs in per.values()
     ]
 
 
@@ -146,7 +164,7 @@ def build_context(study, pdf_note: str | None = None) -> dict:
         "governing": res["governing"],
         "design": res["design_check"],
         "static_checks": res["static_checks"],
-        "critical_tables": _critical_tables(res),
+        "critical_tables": _critical_tables(study, res["rules"]),
         "deformation": deformation,
         "deformation_threshold_mm": to_mm(p.analysis.deformation_threshold),
         "speeds_kmh": speeds_kmh,
@@ -190,7 +208,7 @@ def build_context(study, pdf_note: str | None = None) -> dict:
         "limit_unknown_ids": _limit_unknown_ids(res),
         "admissible_speeds": res["admissible_speeds"],
         "identical_inputs": res["identical_inputs"],
-        "design_worst": _design_worst(res["design_check"]["outcomes"]),
+        "design_worst": _design_worst(study, res["design_check"]["outcomes"]),
         "refinement": [r.to_json() for r in study.report.refinement],
     }
     return ctx | build_document(study, ctx, exc)
