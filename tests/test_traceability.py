@@ -317,17 +317,19 @@ def test_wheelset_lateral_force_in_kn_beside_its_limit_in_kn():
 
 
 def test_the_ratio_index_takes_its_limit_form_from_the_rule(tmp_path, monkeypatch):
-    from settlecheck.analysis import indices as ix
+    from settlecheck.analysis.catalogue import CATALOGUE
     from settlecheck.rules import registry
     from settlecheck.rules.model import load_ruleset_file
 
     text = (ROOT / "rules" / "gbt5599-2019.toml").read_text()
     h = next(r for r in load_ruleset_file(ROOT / "rules" / "gbt5599-2019.toml").rule if r.id == "CN.GB5599_2019.H")
     seen = {}
-    monkeypatch.setattr(
-        ix, "wheelset_lateral_force_ratio", lambda res, zone, filt, practice, c, f: seen.update(c=c, f=f)
+    entry = dataclasses.replace(
+        CATALOGUE["wheelset_lateral_force_ratio"],
+        function=lambda res, zone, filt, practice, constant, factor: seen.update(c=constant, f=factor),
     )
-    registry._wheelset_lateral_ratio(None, None, dataclasses.replace(h, limit_constant=10e3), {})
+    monkeypatch.setattr(registry, "rule_filter", lambda rule, ctx: None)
+    registry.CatalogueIndex(entry)(None, None, dataclasses.replace(h, limit_constant=10e3), {})
     assert seen == {"c": 10e3, "f": pytest.approx(1 / 3)}
     (tmp_path / "g.toml").write_text(text.replace("limit_constant_kN = 15.0\n", ""))
     with pytest.raises(InputError, match=r"rule\[\d+\].limit_constant_kN.*15 and 0.3333"):
