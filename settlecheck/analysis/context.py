@@ -19,6 +19,7 @@ from settlecheck.config.project import ResolvedLine, ResolvedProject
 from settlecheck.config.sections import evaluation_extent, line_end, require_uniform_pad, series_stiffness_at
 from settlecheck.errors import InputError
 from settlecheck.excitation import defects, geometry, irregularity, mapping, rails
+from settlecheck.excitation.deformation import SupportDeformation, cross_from_tilt, rail_deformations
 from settlecheck.model import girder, vehicle
 
 PROFILE_DX = 0.025
@@ -180,6 +181,8 @@ class LineContext:
     def settlement_shape(self) -> np.ndarray:
         """Support settlement vector of the line's settlement pattern, scaled so that max |s| = 1 [-]."""
         spec = self.line.spec
+        if self.line.mode is not None:  # a component search: its vertical part per unit of its variable
+            return np.asarray(self.line.mode.vertical, dtype=float)
         if spec.settlement_profile is not None:
             s = np.asarray(spec.settlement_profile, dtype=float)
             peak = np.max(np.abs(s))
@@ -202,6 +205,55 @@ class LineContext:
             self.rp.rail.bending_stiffness,
             self.profile_x,
         )
+
+    def _rails_of(self, deformation: SupportDeformation) -> np.ndarray:
+        """Per-rail static deformation (n_x, 4) of a support deformation on the profile grid [m]
+        (:func:`settlecheck.excitation.deformation.rail_deformations`)."""
+        a = self.rp.project.analysis
+        return rail_deformations(
+            self.rail_domain,
+            self.geom,
+            deformation,
+            series_stiffness_at(self.rp, self.geom, self.rail_domain.x_fasteners),
+            self.rp.rail.bending_stiffness,
+            a.fastener_lateral_stiffness,
+            a.rail_lateral_bending_stiffness,
+            self.profile_x,
+        )
+
+    @cached_property
+    def given_deformation(self) -> SupportDeformation | None:
+        """The line's lateral displacement and tilt held in every run [m] (None when it gives neither, or in a
+        component search, which scales its own mode)."""
+        spec = self.line.spec
+        if self.line.mode is not None or all(
+            v is None for v in (spec.lateral_profile, spec.tilt_profile, spec.cross_settlement_profile)
+        ):
+            return None
+        n = self.geom.n_girders + 1
+        zero = np.zeros(n)
+        lateral = zero if spec.lateral_profile is None else np.asarray(spec.lateral_profile, dtype=float)
+        if spec.tilt_profile is not None:
+            cross = cross_from_tilt(spec.tilt_profile)
+        else:
+            cross = zero if spec.cross_settlement_profile is None else np.asarray(spec.cross_settlement_profile)
+        return SupportDeformation(zero, lateral, np.asarray(cross, dtype=float))
+
+    @cached_property
+    def extra_rail_deformation(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The part of the per-rail deformation beyond the common vertical profile (n_x, 4) [m]: (per unit of the
+        search variable, held) -- the cross level (+-c/2 on the two rails) and the lateral deformation of a
+        component search's mode and of the line's given lateral displacement and tilt; None for a deformation
+        equal across the track and without a lateral part (then the spatial excitation is today's)."""
+        mode, given = self.line.mode, self.given_deformation
+        if mode is None and given is None:
+            return None
+        n = self.geom.n_girders + 1
+        unit = np.zeros((len(self.profile_x), 4))
+        if mode is not None:
+            unit = self._rails_of(SupportDeformation(np.zeros(n), np.asarray(mode.lateral), np.asarray(mode.cross)))
+        held = np.zeros_like(unit) if given is None else self._rails_of(given)
+        return unit, held
 
     @cached_property
     def defect_profile(self) -> np.ndarray:
@@ -295,7 +347,11 @@ class LineContext:
                 z = self.lateral_component(c, realization)
                 if z is not None:
                     comp[c] = z
-        return rails.rail_excitation(v, comp["alignment"], comp["cross_level"], comp["gauge"])
+        exc = rails.rail_excitation(v, comp["alignment"], comp["cross_level"], comp["gauge"])
+        extra = self.extra_rail_deformation
+        if extra is None:
+            return exc
+        return exc + settlement * extra[0] + extra[1]
 
 
 def lateral_spectra_in_use(rp: ResolvedProject) -> dict:

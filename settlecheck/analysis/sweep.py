@@ -10,6 +10,7 @@ rules layer.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,6 +105,7 @@ def group_inputs(rp, group: Group, criteria, method: str) -> dict:
             "criteria": [[c.id, to_dict(c.active.rule), c.limit_si] for c in criteria],
         }
         | _spatial_inputs(rp, train)
+        | ({} if line.mode is None else {"deformation_mode": dataclasses.asdict(line.mode)})
     )
 
 

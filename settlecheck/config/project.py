@@ -16,6 +16,15 @@ from pathlib import Path
 
 from settlecheck.config import library, load_cases, sections
 from settlecheck.config._schema import from_dict, spec
+from settlecheck.config.deformation import (
+    MAX_LATERAL_MM,
+    MAX_TILT_MRAD,
+    MRAD,
+    DeformationMode,
+    DeformationSpec,
+    check_line_profiles,
+    check_project_deformation,
+)
 from settlecheck.config.textfile import parse_toml, read_user_file
 from settlecheck.config.variants import VariantSpec
 from settlecheck.config.verification import LoadedVerification, load_verification
@@ -82,6 +91,32 @@ class LineSpec:
     settlement_range: tuple[float, ...] = spec(
         "settlement_range_mm", unit=MM, ge=0, default=(0.0, 0.030), doc="[min, max] of the threshold search"
     )
+    lateral_profile: tuple[float, ...] | None = spec(
+        "lateral_profile_mm",
+        unit=MM,
+        ge=-MAX_LATERAL_MM,
+        le=MAX_LATERAL_MM,
+        default=None,
+        doc="lateral displacement of the bearings of every support, positive to the left (spatial model; held "
+        "in every run; docs/pier-deformation.md)",
+    )
+    tilt_profile: tuple[float, ...] | None = spec(
+        "tilt_profile_mrad",
+        unit=MRAD,
+        ge=-MAX_TILT_MRAD,
+        le=MAX_TILT_MRAD,
+        default=None,
+        doc="rotation of every support about the track axis, positive left side up (spatial model; held in every run)",
+    )
+    cross_settlement_profile: tuple[float, ...] | None = spec(
+        "cross_settlement_profile_mm",
+        unit=MM,
+        ge=-MAX_PROFILE_SETTLEMENT_MM,
+        le=MAX_PROFILE_SETTLEMENT_MM,
+        default=None,
+        doc="settlement under the left rail minus that under the right rail at every support (instead of "
+        "tilt_profile_mrad; spatial model)",
+    )
     rayleigh_alpha: float | None = spec(
         "girder_rayleigh_alpha_per_s", ge=0, default=None, doc="Rayleigh C = alpha M + beta K for every girder"
     )
@@ -120,6 +155,7 @@ class LineSpec:
                 f"{path}.settlement_profile_mm",
                 f"has {len(self.settlement_profile)} values; allowed: {n + 1} (one per support)",
             )
+        check_line_profiles(self, file, path, n + 1)
         r = self.settlement_range
         if len(r) != 2 or not r[1] > r[0]:
             raise InputError(
@@ -627,6 +663,9 @@ class Project:
     report: ReportSpec = spec("report", default=ReportSpec())
     compute: ComputeSpec = spec("compute", default=ComputeSpec())
     variants: tuple[VariantSpec, ...] = spec("variants", default=(), doc="data variants run beside the base")
+    deformation: DeformationSpec | None = spec(
+        "deformation", default=None, doc="thresholds of the lateral displacement and tilt of the settled pier"
+    )
 
     def _check(self, file, path):
         vnames = [v.name for v in self.variants]
@@ -639,6 +678,7 @@ class Project:
         if len(set(labels)) != len(labels):
             raise InputError(file, "fleet", f"train labels must be unique, got {labels}; set 'label'")
         check_profile_design(self, file)
+        check_project_deformation(self, file)
 
 
 def profile_peak(line: LineSpec) -> float | None:
@@ -727,6 +767,9 @@ class ResolvedLine:
 
     spec: LineSpec
     girders: tuple[library.GirderData, ...]
+    mode: DeformationMode | None = None
+    """The deformation a component search scales instead of the settlement pattern (None: the line's own
+    pattern; :mod:`settlecheck.deformation_study`)."""
 
 
 @dataclass(frozen=True)
