@@ -415,14 +415,18 @@ def rules_show(ctx, name, verification, project):
 def _rule_flag(e) -> str:
     """The ``rules show`` note of how a study treats an index (catalogue entry ``e``; None: a plugin's own index,
     no flag)."""
-    from settlecheck.analysis.catalogue import BEAM_END, EMBANKMENT, LINE_SURVEY, NO_MODEL
+    from settlecheck.analysis.catalogue import BEAM_END, EMBANKMENT, LINE_SURVEY, NO_MODEL, TWIST
 
     if e is None:
         return ""
     if e.lateral:
         return '  [not evaluated: needs the spatial model, [analysis] model = "spatial"]'
-    if e.evaluation == NO_MODEL:  # neither model has girder torsion (track twist)
+    if e.evaluation == NO_MODEL:
         return f"  [not evaluated: needs {e.unmodelled}]"
+    if e.evaluation == TWIST and e.needs_spatial:
+        return '  [static check on the deformed and irregular track of the spatial model, [analysis] model = "spatial"]'
+    if e.evaluation == TWIST:
+        return "  [static check: cross level of the support settlements and tilts over the base length]"
     return {
         BEAM_END: "  [static check: settlement pattern + ZK live load on the girders' EI]",
         LINE_SURVEY: "  [checked by settlecheck monitor on surveyed settlements; not evaluated by a study]",

@@ -1317,6 +1317,9 @@ class StudyResult:
     transition: Any = None
     """:class:`settlecheck.rules.transition.TransitionResult`: the runs across the track-section boundaries, the
     static transition rules and the critical embankment settlement (None without track sections)."""
+    deformation: Any = None
+    """:class:`settlecheck.deformation_study.DeformationResult`: the thresholds per deformation component of
+    ``[deformation]`` (None without the table)."""
 
     @property
     def dynamic_threshold(self) -> GoverningCase:
@@ -1451,7 +1454,7 @@ class StudyResult:
             },
             "not_evaluable": [r.to_json() for r in self.records if not r.evaluable],
             "transition": None if self.transition is None else self.transition.to_json(),
-        }
+        } | ({} if self.deformation is None else {"deformation": self.deformation.to_json()})
 
     @property
     def not_evaluable(self) -> tuple[RecordRow, ...]:

@@ -30,9 +30,11 @@ from settlecheck.analysis.results import CriticalSettlement, GroupResult, Realiz
 from settlecheck.analysis.simulate import SimulationResult
 from settlecheck.analysis.sweep import SUPERPOSITION_MIN_FORCE_RATIO
 from settlecheck.analysis.threshold import FAILS_WITHOUT, NOT_REACHED, REACHED
+from settlecheck.analysis.twist import twist_inputs
 from settlecheck.config.load_cases import demonstration_reasons
 from settlecheck.config.project import design_settlement_source, profile_peak
 from settlecheck.config.variants import affected_trains, apply_variant
+from settlecheck.deformation_study import run_deformation_study
 from settlecheck.excitation import irregularity
 from settlecheck.results import (
     CONTACT_LOSS_MIN_DURATION,
@@ -184,6 +186,7 @@ def run_study(
     for i, v in enumerate(rp.project.variants):
         vrp = apply_variant(rp, v, i)
         variant_sweeps.append((v, _sweep(vrp, registry, trains=affected_trains(rp, v), **opts)))
+    deformation = run_deformation_study(rp, lambda drp: _governing_of(_sweep(drp, registry, **opts)))
     sweep.WORKER_CONTEXTS.put(base.ctx)
     speeds = _admissible_speeds(base, cache, jobs, scheduler, progress)
     stats = base.stats
@@ -218,7 +221,15 @@ def run_study(
         inputs=inputs,
         environment=software_environment(),
         limit_verification=limit_verification_summary(rp, base.active),
+        deformation=deformation,
     )
+
+
+def _governing_of(s: _Sweep) -> tuple:
+    """(governing case, runs, verifications) of a sweep: the threshold of a deformation search."""
+    a = s.rp.project.analysis
+    rows = characteristic_rows(critical_rows(s.groups), a.characteristic, a.characteristic_k)
+    return governing_case(_split_companions(rows, companion_ids(s.crit))[0]), s.runs, s.verification
 
 
 def limit_verification_summary(rp, active: list[ActiveRule]) -> dict | None:
@@ -576,13 +587,14 @@ def static_checks(rp, active: list[ActiveRule], ctx) -> list[StaticCheck]:
     for name, lc in ctx.lines.items():
         shape = lc.settlement_shape
         girders, gap = lc.line.girders, lc.line.spec.gap
+        twist = twist_inputs(lc, evaluation_zone(lc), sweep.realizations(rp))
         for a in active:
             if a.kind != "static" or not a.rule.applies_to(1.0, rp.project.track.track_type):
                 continue
-            d_crit = static_rule_critical(a, girders, gap, shape)
+            d_crit = static_rule_critical(a, girders, gap, shape, twist)
             row = StaticCheck(name, a.id, a.rule.title, a.limit_si, a.rule.unit, d_crit)
             if design is not None:
-                value = static_rule_value(a, girders, gap, shape, design)
+                value = static_rule_value(a, girders, gap, shape, design, twist)
                 o = outcome(a, value, f"line {name}")
                 row = StaticCheck(
                     name, a.id, a.rule.title, a.limit_si, a.rule.unit, d_crit, value, o.status, o.utilisation

@@ -21,7 +21,7 @@ LAYERS = [
     ("_kernels", ["settlecheck._kernels"]),
     ("analysis", ["settlecheck.analysis", "settlecheck.bench", "settlecheck.bench_cli"]),
     ("rules", ["settlecheck.rules"]),
-    ("study", ["settlecheck.study", "settlecheck.results", "settlecheck.monitoring"]),
+    ("study", ["settlecheck.study", "settlecheck.results", "settlecheck.monitoring", "settlecheck.deformation_study"]),
     ("report", ["settlecheck.report"]),
     ("api", ["settlecheck.api"]),
     ("cli", ["settlecheck.cli", "settlecheck.__main__"]),

@@ -4,8 +4,10 @@ The Sperling pure-tone oracle is in tests/validation/test_sperling.py."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import textwrap
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -24,6 +26,8 @@ from settlecheck.rules.evaluate import (
     active_rules,
     dynamic_value,
     outcome,
+    static_rule_critical,
+    static_rule_value,
     static_settlement_value,
 )
 from settlecheck.rules.model import load_ruleset_file
@@ -187,7 +191,6 @@ def test_tb_beam_end_rotation_is_a_static_check():
 SPATIAL_RULES = [
     ("tb10621-2014", "CN.TB10621.CB_AY"),
     ("tb10621-2014", "CN.TB10621.QP"),
-    ("tb10621-2014", "CN.TB10621.TWIST"),
     ("gbt5599-2019", "CN.GB5599_2019.H"),
     ("gbt5599-2019", "CN.GB5599_2019.W_LATERAL"),
     ("gbt5599-2019", "CN.GB5599_2019.CB_AY"),
@@ -203,6 +206,30 @@ def test_rules_needing_the_spatial_model_are_not_evaluated():
     for rs, rid in ids:
         o = evaluate(rs, rid, res)
         assert o.status == STATUS_NOT_EVALUATED and o.value is None and "needs" in o.note
+
+
+@covers("CN.TB10621.TWIST", "EU.EN1990.TWIST", "EU.EN1990.TWIST_TOTAL")
+def test_twist_rules_limit_the_3_m_twist_of_the_cross_level():
+    """A cross level rising 6 mm over 10 m twists by 1.8 mm per 3 m: above the 1.5 mm of TB 10621 and EN 1990
+    (V > 200 km/h), below the 7.5 mm of the total twist; the 7.5 mm are reached at 25 mm over 10 m.
+    tests/test_twist.py has the twist of a tilted pier."""
+    from settlecheck.analysis.twist import TwistInput
+
+    x = np.arange(0.0, 40.0, 0.025)
+    c = 0.06 * np.clip((x - 10.0) / 10.0, 0.0, 1.0)  # per unit of the settlement variable; 6 mm at 0.1
+    twist = SimpleNamespace(of=lambda total: TwistInput(0.025, c, (0 * c,)))  # the same cross level for both
+    for rs, rid, status in (
+        ("tb10621-2014", "CN.TB10621.TWIST", "fail"),
+        ("en1990-a2", "EU.EN1990.TWIST", "fail"),
+        ("en1990-a2", "EU.EN1990.TWIST_TOTAL", "pass"),
+    ):
+        ar = dataclasses.replace(rule(rs, rid), spatial=True)
+        assert ar.kind == "static" and ar.rule.base_length_m == 3.0
+        value = static_rule_value(ar, [], 0.1, np.zeros(2), 0.1, twist)
+        o = outcome(ar, value, "static")
+        assert o.value == pytest.approx(1.8) and o.status == status, rid
+        crit = static_rule_critical(ar, [], 0.1, np.zeros(2), twist)
+        assert crit == pytest.approx(ar.limit_si / 18e-3, rel=1e-9)
 
 
 @covers("CN.TB10621.JOINT_ANGLE_SLAB")
@@ -534,5 +561,5 @@ def test_rules_commands():
     assert "CN.TB10621.CB_AZ" in r.output and "limit <= 0.13 g" in r.output and "evidence R" in r.output
     assert "not evaluated: needs the spatial model" in r.output
     twist = next(line for line in r.output.splitlines() if line.startswith("CN.TB10621.TWIST"))
-    assert "girder torsion" in twist  # neither model evaluates track twist
+    assert "static check: cross level" in twist  # the twist of the support deformation
     assert CliRunner().invoke(main, ["rules", "show", "tb1062"]).exit_code == 2

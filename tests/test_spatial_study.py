@@ -40,7 +40,7 @@ def test_lateral_rules_are_evaluated(spatial_results):
     assert outcomes["CN.TB10621.QP"]["value"] < 0.8
     assert outcomes["CN.TB10621.CB_AY"]["value"] < 0.10
     not_evaluated = {r["rule_id"] for r in res["verdict"]["not_evaluated"]}
-    assert not_evaluated == {"CN.TB10621.TWIST", "CN.TB10621.JOINT_ANGLE_SLAB"}
+    assert not_evaluated == {"CN.TB10621.JOINT_ANGLE_SLAB"}  # a monitoring check; the twist is a static check
     assert not not_evaluated & set(LATERAL)
 
 
@@ -66,7 +66,7 @@ def test_vertical_model_still_lists_the_lateral_rules_as_not_evaluated(tmp_path)
     f.write_text(one_car_project(extra=SPATIAL + RULES))
     kinds = {a.id: a.kind for a in active_rules(RuleRegistry.discover(), load_project(f))}
     assert all(kinds[r] == "dynamic" for r in LATERAL)
-    assert kinds["CN.TB10621.TWIST"] == "not-evaluated"
+    assert kinds["CN.TB10621.TWIST"] == "static"
 
 
 def test_a_train_without_spatial_data_is_an_input_error(tmp_path):

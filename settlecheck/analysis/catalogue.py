@@ -34,7 +34,10 @@ EMBANKMENT = "embankment"
 (:mod:`settlecheck.rules.transition`; its own critical embankment settlement, outside the pier's)."""
 NO_MODEL = "none"
 """No model of this project evaluates the index (it needs a degree of freedom neither model has)."""
-EVALUATIONS = (RECORD, SETTLEMENT, BEAM_END, LINE_SURVEY, EMBANKMENT, NO_MODEL)
+TWIST = "twist"
+"""A static check on the cross level of the deformed track over the rule's base length
+(:mod:`settlecheck.analysis.twist`)."""
+EVALUATIONS = (RECORD, SETTLEMENT, BEAM_END, LINE_SURVEY, EMBANKMENT, NO_MODEL, TWIST)
 
 RULE_ARGUMENTS = ("location", "filter", "practice", "segments", "axle_load_limit", "deck")
 """The rule parameters an index function may take (:attr:`IndexEntry.arguments`); the rules layer binds each to
@@ -145,8 +148,8 @@ class IndexEntry:
 
     @property
     def static(self) -> bool:
-        """A static check a study evaluates (settlement vector or beam-end rotation)."""
-        return self.evaluation in (SETTLEMENT, BEAM_END)
+        """A static check a study evaluates (settlement vector, beam-end rotation or track twist)."""
+        return self.evaluation in (SETTLEMENT, BEAM_END, TWIST)
 
     @property
     def lateral(self) -> bool:
@@ -191,7 +194,6 @@ class Catalogue:
 
 _CARBODY = dict(location_dependent=True, signal_at="car body", figure="carbody")
 _LATERAL_CARBODY = dict(_CARBODY, needs_spatial=True, channel="carbody_lat_acc")
-_NO_TORSION = "girder torsion or a settlement that differs across the track"
 
 CATALOGUE = Catalogue(
     (
@@ -318,7 +320,15 @@ CATALOGUE = Catalogue(
             segments=True,
             **_LATERAL_CARBODY,
         ),
-        IndexEntry("track_twist", "track twist", "m", NO_MODEL, needs_spatial=True, unmodelled=_NO_TORSION),
+        IndexEntry("track_twist", "track twist of the support deformation", "m", TWIST),
+        IndexEntry(
+            "track_twist_total",
+            "total track twist (deformation and irregularity)",
+            "m",
+            TWIST,
+            needs_spatial=True,
+            unmodelled="the cross-level irregularity of the two rails (the spatial model)",
+        ),
         IndexEntry(
             "pier_differential_settlement",
             "differential settlement of adjacent piers",

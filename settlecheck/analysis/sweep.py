@@ -105,8 +105,14 @@ def group_inputs(rp, group: Group, criteria, method: str) -> dict:
             "criteria": [[c.id, to_dict(c.active.rule), c.limit_si] for c in criteria],
         }
         | _spatial_inputs(rp, train)
-        | ({} if line.mode is None else {"deformation_mode": dataclasses.asdict(line.mode)})
+        | ({} if line.mode is None else {"deformation_mode": _mode_inputs(line.mode)})
     )
+
+
+def _mode_inputs(mode) -> dict:
+    """The physics of a deformation search's mode (its name and display unit left out: equal modes share runs)."""
+    d = dataclasses.asdict(mode)
+    return {k: d[k] for k in ("vertical", "lateral", "cross")}
 
 
 def _spatial_inputs(rp, train) -> dict:

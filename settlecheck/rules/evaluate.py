@@ -20,8 +20,10 @@ from settlecheck.analysis.catalogue import (
     LINE_SURVEY,
     NO_MODEL,
     SETTLEMENT,
+    TWIST,
     IndexEntry,
 )
+from settlecheck.analysis.twist import TwistInput, TwistInputs, critical_twist_scale, max_twist
 from settlecheck.config.verification import VerificationRecord
 from settlecheck.rules.model import UNIT_TO_SI, Rule
 from settlecheck.rules.registry import RuleRegistry
@@ -98,7 +100,7 @@ class ActiveRule:
             return "dynamic"
         if e.evaluation == EMBANKMENT:
             return "transition"
-        if e.static:
+        if e.static and (self.spatial or not e.needs_spatial):  # the total twist needs the spatial cross level
             return "static"
         if self.spatial and e.lateral:
             return "dynamic"
@@ -112,7 +114,7 @@ class ActiveRule:
         e = self.index_entry
         if e is not None and e.evaluation == LINE_SURVEY:
             return "not evaluated by a study - checked by settlecheck monitor on surveyed settlements"
-        if e is not None and e.evaluation == NO_MODEL:
+        if e is not None and e.evaluation in (NO_MODEL, TWIST):
             return f"not evaluated - needs {e.unmodelled}"
         if self.spatial:  # the spatial model evaluates every lateral index: what is left needs girder torsion
             return "not evaluated - needs girder torsion or a settlement that differs across the track"
@@ -325,18 +327,35 @@ def _rotation_kind(ar: ActiveRule) -> str:
     return ar.index_entry.beam_end
 
 
-def static_rule_value(ar: ActiveRule, girders, gap: float, shape: np.ndarray, settlement: float) -> float:
+def static_rule_value(
+    ar: ActiveRule, girders, gap: float, shape: np.ndarray, settlement: float, twist: TwistInputs | None = None
+) -> float:
     """Index of a static rule at ``settlement`` [m] of the line's settlement pattern ``shape`` [SI]: the settlement
-    index (:func:`static_settlement_value`) or the largest beam-end kink of the rule's kind [rad]."""
+    index (:func:`static_settlement_value`), the largest beam-end kink of the rule's kind [rad], or the largest
+    twist over the rule's base length [m] (``twist``: the line's :class:`~settlecheck.analysis.twist.TwistInputs`)."""
+    if ar.index_entry.evaluation == TWIST:
+        return max_twist(_twist_of(ar, twist), settlement, ar.rule.base_length_m)
     if ar.index_entry.evaluation == BEAM_END:
         kinks = beam_end_kinks(girders, gap, shape, ar.rule.live_load_tracks)
         return float(np.max(kinks.values(settlement, _rotation_kind(ar)), initial=0.0))
     return static_settlement_value(ar, settlement * np.asarray(shape, dtype=float))
 
 
-def static_rule_critical(ar: ActiveRule, girders, gap: float, shape: np.ndarray) -> float | None:
-    """Settlement of the line's pattern at which a static rule reaches its limit [m] (0: the live load alone does;
-    None: the settlement does not move the index)."""
+def _twist_of(ar: ActiveRule, twist) -> TwistInput:
+    """The cross level a twist rule takes: the total twist (the index that needs the spatial model's random cross
+    level) or the support deformation's."""
+    if twist is None:
+        raise ValueError(f"{ar.id}: the twist check needs the cross level of the line ({ar.rule.index})")
+    return twist.of(ar.index_entry.needs_spatial)
+
+
+def static_rule_critical(
+    ar: ActiveRule, girders, gap: float, shape: np.ndarray, twist: TwistInputs | None = None
+) -> float | None:
+    """Settlement of the line's pattern at which a static rule reaches its limit [m] (0: the live load, or the held
+    cross level of a twist rule, alone does; None: the settlement does not move the index)."""
+    if ar.index_entry.evaluation == TWIST:
+        return critical_twist_scale(_twist_of(ar, twist), ar.rule.base_length_m, ar.limit_si)
     if ar.index_entry.evaluation == BEAM_END:
         kinks = beam_end_kinks(girders, gap, shape, ar.rule.live_load_tracks)
         return kinks.critical_settlement(ar.limit_si, _rotation_kind(ar))

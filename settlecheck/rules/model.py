@@ -162,6 +162,9 @@ class Rule:
         le=4,
         doc="static beam-end rotation rules: tracks of the girder loaded with the code's live load",
     )
+    base_length_m: float = spec(
+        "base_length_m", default=3.0, gt=0, le=100, doc="track twist rules: the base length of the twist"
+    )
     evidence: str = spec("evidence", choices=("V", "S", "R", "?"))
     normative: bool = spec("normative")
     source: str = spec("source")

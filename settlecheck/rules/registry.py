@@ -22,6 +22,7 @@ from settlecheck.analysis.catalogue import (
     EMBANKMENT,
     LINE_SURVEY,
     SETTLEMENT,
+    TWIST,
     Catalogue,
     IndexEntry,
 )
@@ -40,6 +41,10 @@ LINE_STATIC = CATALOGUE.keys(lambda e: e.evaluation == LINE_SURVEY)
 """Static checks on the surveyed settlements of a line (``settlecheck monitor``); a study reports them as not
 evaluated."""
 STATIC_ROTATION = CATALOGUE.keys(lambda e: e.evaluation == BEAM_END)
+STATIC_TWIST = CATALOGUE.keys(lambda e: e.evaluation == TWIST)
+"""Static twist checks over the rule's base length (:mod:`settlecheck.analysis.twist`): ``track_twist`` from the
+cross level of the support deformation (both models), ``track_twist_total`` from the deformed and irregular track the
+spatial model's wheels run on."""
 """Static beam-end rotation checks of the shipped catalogue (:mod:`settlecheck.analysis.beam_end`)."""
 SPATIAL_INDICES = CATALOGUE.keys(lambda e: e.lateral)
 """Indices of :data:`NEEDS_SPATIAL` that the spatial model (``[analysis] model = "spatial"``) evaluates."""
