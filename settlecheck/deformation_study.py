@@ -127,8 +127,8 @@ CONVENTIONS = {
     "tilt": "rotation about the track axis, positive left side up; left-rail settlement -tilt * spacing / 2",
     "rail_centre_spacing_m": RAIL_CENTRE_SPACING,
     "interaction": "d_z = t cos(alpha), d_y = t sin(alpha); alpha = 0 deg pure settlement, 90 deg pure lateral",
-    "girders": "laterally rigid and torsion-free: the bearings' lateral displacement moves each girder rigidly in "
-    "plan and reaches the rails through their lateral pads",
+    "girders": "the girders are laterally rigid and torsion-free: the bearings' lateral displacement moves each "
+    "girder rigidly in plan and reaches the rails through their lateral pads",
 }
 
 

@@ -1,7 +1,7 @@
 """Track twist over a base length from the cross level of the deformed track (docs/pier-deformation.md, "Twist").
 
 The twist over the base length b is t(x) = c(x + b) - c(x), c the cross level z_left - z_right [m] along the
-track (eq. D5). The cross level of a study is affine in its settlement variable d: c = d c_u + c_h, with c_u the
+track (eq. D4). The cross level of a study is affine in its settlement variable d: c = d c_u + c_h, with c_u the
 cross level per unit of d (the tilt of a component search, zero for a settlement equal across the track) and c_h
 the cross level held in every run (a given tilt, and for the total twist the random cross level of a
 realization). max_x |t| is then convex in d, so its crossing of a limit is unique for d >= 0.
@@ -35,7 +35,7 @@ class TwistInput:
 
 
 def twist_along(cross: np.ndarray, dx: float, base: float) -> np.ndarray:
-    """Twist t(x) = c(x + base) - c(x) of a cross level sampled every ``dx`` [m] (eq. D5) [m].
+    """Twist t(x) = c(x + base) - c(x) of a cross level sampled every ``dx`` [m] (eq. D4) [m].
 
     Parameters
     ----------

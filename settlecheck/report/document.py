@@ -15,6 +15,7 @@ import numpy as np
 
 from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
+from settlecheck.report.deformation import deformation_part
 from settlecheck.report.transition import transition_section
 from settlecheck.study import timestamp
 from settlecheck.units import to_mm
@@ -366,6 +367,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
         )
     if res["design_check"]["outcomes"]:
         num.table("design_all", "Every dynamic rule and case at the design settlement (worst realization).", "critical")
+    deformation = deformation_part(res, num)
     top = max(ln["range_mm"][1] for ln in ctx["lines"])
     sens = sensitivity.build(res, num, top, study.characteristic_k)
     index_figs = _index_figures(num, res)
@@ -429,6 +431,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
         "load_cases": sections.load_cases(rp, len(res["seeds"]["realizations"])),
         "execution": res.get("execution", {}),
         "sensitivity": sens,
+        "pier_deformation": deformation,
         "data_sets": data_sets,
         "findings": conclusions(res, data_sets, ctx["refinement"]),
     }

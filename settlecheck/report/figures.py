@@ -564,3 +564,34 @@ def critical_vs_speed(panels: list[dict], range_top_mm: float) -> str:
     if labelled is not None:
         _legend(fig, labelled)
     return _svg(fig)
+
+
+@_styled
+def admissible_region(points: list[tuple[float, float, bool]], title: str = "") -> str:
+    """SVG of the admissible region: the polygon through the origin and the rays' critical points [mm]."""
+    fig = Figure(figsize=(WIDTH_IN, 3.2))
+    ax = fig.add_axes((0.09, 0.14, 0.45, 0.78))
+    y = [0.0] + [p[0] for p in points] + [0.0]
+    z = [0.0] + [p[1] for p in points] + [0.0]
+    ax.fill(y, z, color="#c8d8ec", alpha=0.8, label="admissible (every evaluated rule holds)")
+    ax.plot(y[1:-1], z[1:-1], color=SERIES[1][0], linestyle=SERIES[1][1], label="boundary (critical points)")
+    hit = [p for p in points if p[2]]
+    miss = [p for p in points if not p[2]]
+    if hit:
+        ax.plot([p[0] for p in hit], [p[1] for p in hit], "o", color=SERIES[0][0], label="critical point of a ray")
+    if miss:
+        ax.plot(
+            [p[0] for p in miss], [p[1] for p in miss], "o", mfc="white", color=SERIES[2][0],
+            label="not reached (end of the range)",
+        )  # fmt: skip
+    for p in points:
+        ax.plot([0, p[0]], [0, p[1]], color="#888888", linewidth=0.5, linestyle=":")
+    ax.set_xlabel("lateral displacement of the bearings d_y [mm]")
+    ax.set_ylabel("settlement d_z [mm]")
+    ax.set_xlim(0, 1.1 * max([p[0] for p in points] + [1e-3]))
+    ax.set_ylim(0, 1.1 * max([p[1] for p in points] + [1e-3]))
+    ax.grid(True)
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.03, 1.0), frameon=False)
+    return _svg(fig)

@@ -1,0 +1,83 @@
+"""Report part of the thresholds per deformation component (results.json ``deformation``; docs/pier-deformation.md):
+a table of the searches and a figure of the admissible region in the (d_y, d_z) plane."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from settlecheck.report.figures import admissible_region
+
+STATUS_TEXT = {
+    "reached": "reached",
+    "not-reached": "not reached within the range",
+    "fails-without-settlement": "fails without deformation",
+}
+
+
+def search_rows(dfm: dict) -> list[dict]:
+    """One row per search: its variable, critical value with unit, governing rule and case."""
+    rows = []
+    for r in [*dfm["components"].values(), *dfm["interaction"]]:
+        unit = "mrad" if "critical_mrad" in r else "mm"
+        what = {
+            "lateral": "lateral displacement d_y of the bearings",
+            "tilt": "tilt about the track axis",
+        }.get(r["search"], f"t along d_z = t cos {r.get('angle_deg', 0):g}°, d_y = t sin {r.get('angle_deg', 0):g}°")
+        rows.append(
+            {
+                "search": r["search"],
+                "what": what,
+                "unit": unit,
+                "critical": r[f"critical_{unit}"],
+                "range_top": r[f"range_top_{unit}"],
+                "vertical_mm": r.get("critical_vertical_mm"),
+                "lateral_mm": r.get("critical_lateral_mm"),
+                "status": STATUS_TEXT.get(r["status"], r["status"]),
+                "rule_id": r["rule_id"],
+                "train": r["train"],
+                "girder": r["girder"],
+                "speed_kmh": r["speed_kmh"],
+                "realization": r["realization"],
+                "runs": r["runs"],
+                "miss": r["max_verification_miss"],
+                "fallbacks": r["fallbacks"],
+            }
+        )
+    return rows
+
+
+def ray_points(dfm: dict) -> list[tuple[float, float, bool]]:
+    """(d_y, d_z, reached) of every ray [mm]: the critical point, or the end of the searched range."""
+    out = []
+    for r in dfm["interaction"]:
+        a = np.radians(r["angle_deg"])
+        t = r["critical_mm"] if r["critical_mm"] is not None else r["range_top_mm"]
+        out.append((float(t * np.sin(a)), float(t * np.cos(a)), r["critical_mm"] is not None))
+    return out
+
+
+def deformation_part(res: dict, num) -> dict | None:
+    """The numbered table and figure of the deformation searches (None without ``[deformation]``)."""
+    dfm = res.get("deformation")
+    if dfm is None:
+        return None
+    conv = dfm["conventions"]
+    table = num.table(
+        "deformation",
+        "Critical deformation per component of the settled pier: each search scales its own component with the "
+        "others zero, by the superposition of unit responses verified by full runs (every reached rule). "
+        f"Tilt: {conv['tilt']}, rail centres {conv['rail_centre_spacing_m']:g} m; lateral: {conv['lateral']}. "
+        f"{conv['girders'][0].upper()}{conv['girders'][1:]}.",
+        "critical",
+    )
+    figure = None
+    if dfm["interaction"]:
+        figure = num.figure(
+            "deformation_region",
+            "Admissible region in the (d_y, d_z) plane of the settled pier: the critical points of the rays "
+            f"({conv['interaction']}) joined by straight lines (between the rays the boundary is interpolated, "
+            "not computed).",
+            admissible_region(ray_points(dfm)),
+            "critical",
+        )
+    return {"table": table, "figure": figure, "rows": search_rows(dfm)}

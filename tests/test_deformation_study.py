@@ -1,0 +1,132 @@
+"""Thresholds per deformation component (docs/pier-deformation.md, "Thresholds"): the searches' modes and ranges,
+the derived projects (input hash, verification, no held deformation), the pure-settlement ray equal to today's
+vertical-only excitation, the results.json and report forms, and the time-step convergence of the lateral indices
+under a lateral pier displacement."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from settlecheck.analysis.context import LineContext
+from settlecheck.config.project import load_project
+from settlecheck.deformation_study import (
+    DeformationResult,
+    SearchResult,
+    derived_project,
+    run_deformation_study,
+    searches,
+)
+from settlecheck.excitation.deformation import RAIL_CENTRE_SPACING
+from settlecheck.results import GoverningCase
+from tests.test_pier_deformation import project_text, write
+
+DEFORMATION = '[deformation]\ncomponents = ["lateral", "tilt", "interaction"]\ninteraction_directions = 3\n'
+HELD = "lateral_profile_mm = [0, 2, 0, 0]\ntilt_profile_mrad = [0, 0, 0.5, 0]\n"
+
+
+@pytest.fixture(scope="module")
+def rp(tmp_path_factory):
+    return load_project(write(tmp_path_factory.mktemp("dfm"), project_text(HELD, DEFORMATION)))
+
+
+def test_searches_scale_one_component_of_the_settled_pier(rp):
+    found = {name: (angle, modes["24 m"]) for name, angle, modes in searches(rp)}
+    assert list(found) == ["lateral", "tilt", "ray 0 deg", "ray 45 deg", "ray 90 deg"]
+    (mode, rng) = found["lateral"][1]
+    assert mode.lateral == (0.0, 1.0, 0.0, 0.0) and not any(mode.vertical) and not any(mode.cross)
+    assert rng == pytest.approx((0.0, 0.020))
+    (mode, rng) = found["tilt"][1]  # the line's tilt profile (pier 2) scaled to a peak of 1 rad
+    assert mode.cross == pytest.approx((0.0, 0.0, -RAIL_CENTRE_SPACING, 0.0)) and mode.unit == "mrad"
+    assert rng == pytest.approx((0.0, 0.005))
+    (mode, rng) = found["ray 45 deg"][1]
+    c = np.cos(np.pi / 4)
+    assert mode.vertical == pytest.approx((0, c, 0, 0)) and mode.lateral == pytest.approx((0, c, 0, 0))
+    assert rng[1] == pytest.approx(min(0.040, 0.020) / c)  # the ray ends on the box of both ranges
+    assert found["ray 90 deg"][1][0].vertical == (0.0,) * 4
+
+
+def test_derived_projects_hold_nothing_else_and_share_equal_searches(rp):
+    by_name = {name: derived_project(rp, modes) for name, _, modes in searches(rp)}
+    lat = by_name["lateral"]
+    assert lat.project.project.design_settlement is None and lat.project.deformation is None
+    assert lat.project.analysis.verify == "all"
+    spec = lat.lines[0].spec
+    assert spec.lateral_profile is None and spec.tilt_profile is None and spec.settlement_range == (0.0, 0.020)
+    # the 90 degree ray is the lateral search over the same range: one input hash, one cache entry
+    assert by_name["ray 90 deg"].input_sha256 == lat.input_sha256
+    assert len({p.input_sha256 for p in by_name.values()} | {rp.input_sha256}) == 5
+
+
+def test_the_pure_settlement_ray_sees_the_vertical_only_excitation(rp, tmp_path):
+    plain = load_project(write(tmp_path, project_text("", DEFORMATION)))
+    ray0 = derived_project(rp, next(m for n, _, m in searches(rp) if n == "ray 0 deg"))
+    a, b = LineContext(plain, plain.lines[0], 26.0), LineContext(ray0, ray0.lines[0], 26.0)
+    for d in (0.0, 0.003):
+        assert np.array_equal(a.rail_excitation(d, None), b.rail_excitation(d, None))
+    # the held lateral displacement and tilt of the base line reach its excitation, not the searches'
+    base = LineContext(rp, rp.lines[0], 26.0)
+    assert np.max(np.abs(base.rail_excitation(0.0, None) - a.rail_excitation(0.0, None))) > 1e-3
+
+
+def test_results_and_report_forms(rp):
+    from settlecheck.analysis.cases import Case
+    from settlecheck.report.deformation import deformation_part, ray_points
+    from settlecheck.report.document import Numbering
+
+    calls = []
+
+    def governing_of(drp):  # the study's sweep, replaced by a known answer per search
+        name = drp.lines[0].mode.name
+        calls.append(name)
+        if name == "tilt":
+            return GoverningCase("not-reached"), 3, []
+        d = {"lateral": 0.009, "ray 0 deg": 0.022, "ray 45 deg": 0.012, "ray 90 deg": 0.009}[name]
+        return GoverningCase("reached", d, "CN.TB10621.CB_AY", Case("CRH380A", 300 / 3.6, "24 m", d, 0)), 4, []
+
+    res = run_deformation_study(rp, governing_of)
+    assert isinstance(res, DeformationResult) and len(calls) == 5
+    js = res.to_json()
+    assert js["components"]["lateral"]["critical_mm"] == pytest.approx(9.0)
+    assert js["components"]["tilt"]["critical_mrad"] is None and js["components"]["tilt"]["range_top_mrad"] == 5.0
+    ray = js["interaction"][1]
+    assert ray["angle_deg"] == 45 and ray["critical_vertical_mm"] == pytest.approx(12 / np.sqrt(2))
+    assert ray["critical_lateral_mm"] == pytest.approx(12 / np.sqrt(2)) and ray["speed_kmh"] == pytest.approx(300)
+    pts = ray_points(js)
+    assert pts[0] == pytest.approx((0.0, 22.0, True)) and pts[2][0] == pytest.approx(9.0)
+    part = deformation_part({"deformation": js}, Numbering())
+    assert part["figure"]["svg"].startswith("<svg") and len(part["rows"]) == 5
+    assert part["rows"][1]["status"] == "not reached within the range"
+    assert SearchResult("tilt", "mrad", "reached", 2e-3, 5e-3).to_json()["critical_mrad"] == pytest.approx(2.0)
+
+
+def test_lateral_indices_under_a_lateral_pier_displacement_converge_in_the_time_step(tmp_path):
+    from settlecheck.analysis import indices as ix
+    from settlecheck.analysis.cases import Case, evaluation_zone, run_spatial_case
+    from settlecheck.analysis.context import build_context
+
+    text = project_text("lateral_profile_mm = [0, 6, 0, 0]\n")  # held in every run; smooth track
+    text = text.replace('[track.irregularity]\nspectrum = "tbt3352_vertical"\nrealizations = 1\n', "")
+    ctx = build_context(load_project(write(tmp_path, text)))
+    zone = evaluation_zone(ctx.lines["24 m"])
+    out = {}
+    for dt in (2.5e-4, 1.25e-4, 6.25e-5):
+        a = dataclasses.replace(ctx.rp.project.analysis, dt=dt)
+        c = dataclasses.replace(
+            ctx, rp=dataclasses.replace(ctx.rp, project=dataclasses.replace(ctx.rp.project, analysis=a))
+        )
+        res = run_spatial_case(c, Case("CRH380A", 300 / 3.6, "24 m", 0.0, None))
+        out[dt] = np.array(
+            [
+                ix.derailment_coefficient(res, zone),
+                ix.wheelset_lateral_force(res, zone),
+                ix.carbody_lateral_acceleration(res, zone),
+            ]
+        )
+    ref = out[6.25e-5]
+    assert np.all(ref > 0)
+    err = {dt: np.max(np.abs(out[dt] / ref - 1)) for dt in (2.5e-4, 1.25e-4)}
+    # measured: Q/P 0.07033 / 0.07031 / 0.07030, H 7.384 / 7.380 / 7.378 kN, a_y 0.49426 / 0.49424 / 0.49424 m/s2
+    assert err[2.5e-4] < 2e-3 and err[1.25e-4] < 0.6 * err[2.5e-4]  # the default step within 0.2 %, converging
