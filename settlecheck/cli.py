@@ -287,8 +287,8 @@ def _print_transition(tr: dict | None) -> None:
     default="quick",
     show_default=True,
     help="sample project to copy: quick, quick_verified (with EXAMPLE verification records), acceptance (load "
-    "cases for acceptance), wuhan-guangzhou, basis_spatial (spatial model), transition (support stacks) or "
-    "embankment (settled embankment at the abutments)",
+    "cases for acceptance), wuhan-guangzhou, basis_spatial (spatial model), transition (support stacks), "
+    "embankment (settled embankment at the abutments) or pier_lateral (lateral displacement and tilt of piers)",
 )
 def init(directory, sample):
     """Scaffold a project directory from a shipped sample project."""

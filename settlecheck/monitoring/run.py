@@ -866,7 +866,7 @@ def _rule_records(line, sets, overrides, setup) -> dict:
     """Every rule of the line's rule sets: how the gate treats it (screened static or dynamic, or not screened
     with the reason), its normative status and evidence, and the sha256 of each rule-set file."""
     from settlecheck.rules.evaluate import active_rules
-    from settlecheck.rules.registry import STATIC_ROTATION, RuleRegistry
+    from settlecheck.rules.registry import STATIC_ROTATION, STATIC_TWIST, RuleRegistry
 
     registry = RuleRegistry.discover()
     static_ids = {a.id for a in static_rules(line.info.track_type, sets, overrides)}
@@ -891,6 +891,11 @@ def _rule_records(line, sets, overrides, setup) -> dict:
                 how = (
                     "not screened: a static check with the code's live load (evaluated by settlecheck report); "
                     "not yet a failure mode of the monitor"
+                )
+            elif r.index in STATIC_TWIST:
+                how = (
+                    "not screened: a static check on the cross level of the deformed track (evaluated by "
+                    "settlecheck report); a survey gives one settlement per pier, equal across the track"
                 )
             elif r.id in kinds and kinds[r.id].kind == "dynamic":
                 how = "screened (dynamic)"
