@@ -130,3 +130,12 @@ def test_lateral_indices_under_a_lateral_pier_displacement_converge_in_the_time_
     err = {dt: np.max(np.abs(out[dt] / ref - 1)) for dt in (2.5e-4, 1.25e-4)}
     # measured: Q/P 0.07033 / 0.07031 / 0.07030, H 7.384 / 7.380 / 7.378 kN, a_y 0.49426 / 0.49424 / 0.49424 m/s2
     assert err[2.5e-4] < 2e-3 and err[1.25e-4] < 0.6 * err[2.5e-4]  # the default step within 0.2 %, converging
+
+
+def test_the_report_names_the_held_deformation(rp):
+    from settlecheck.report.deformation import held_deformation
+
+    (row,) = held_deformation(rp)
+    assert row["line"] == "24 m"
+    assert "lateral displacement of the bearings [mm] [0, 2, 0, 0]" in row["text"]
+    assert "tilt about the track axis [mrad] [0, 0, 0.5, 0]" in row["text"]

@@ -308,6 +308,18 @@ def check_girder_modes(ctx: StudyContext) -> None:
         )
 
 
+def deformation_runs(rp, per_group: float) -> float:
+    """Runs of the ``[deformation]`` searches [-]: each sweeps the base groups again (``per_group`` runs each) and
+    verifies every reached rule (one run per group counted)."""
+    d = rp.project.deformation
+    if d is None:
+        return 0.0
+    searches = ("lateral" in d.components) + ("tilt" in d.components)
+    searches += d.directions - 1 if "interaction" in d.components else 0  # the 90 deg ray is the lateral search
+    groups = sum(len(t.spec.speed_list) for t in rp.trains) * len(rp.lines)
+    return searches * groups * (per_group + 1)
+
+
 def study_size(ctx: StudyContext, method: str) -> StudySize:
     """Estimate the number of runs and the peak memory of one worker (see :class:`StudySize`)."""
     rp = ctx.rp
@@ -327,6 +339,7 @@ def study_size(ctx: StudyContext, method: str) -> StudySize:
             for ln in rp.lines
         ]
         runs = groups // len(rp.lines) * n_real * sum(per_line)
+    runs += deformation_runs(rp, runs / groups if groups else 0.0)
     runs += expected_runs(ctx, n_real)
     memory = 0
     for lc in ctx.lines.values():

@@ -81,3 +81,24 @@ def deformation_part(res: dict, num) -> dict | None:
             "critical",
         )
     return {"table": table, "figure": figure, "rows": search_rows(dfm)}
+
+
+def held_deformation(rp) -> list[dict]:
+    """The lateral displacement and tilt every run of the study holds, per line that gives one (display units)."""
+    out = []
+    for ln in rp.lines:
+        s = ln.spec
+        parts = []
+        if s.lateral_profile is not None and any(s.lateral_profile):
+            parts.append("lateral displacement of the bearings [mm] " + _listed(s.lateral_profile, 1e-3))
+        if s.tilt_profile is not None and any(s.tilt_profile):
+            parts.append("tilt about the track axis [mrad] " + _listed(s.tilt_profile, 1e-3))
+        if s.cross_settlement_profile is not None and any(s.cross_settlement_profile):
+            parts.append("left minus right rail settlement [mm] " + _listed(s.cross_settlement_profile, 1e-3))
+        if parts:
+            out.append({"line": s.name, "text": "; ".join(parts)})
+    return out
+
+
+def _listed(values, unit: float) -> str:
+    return "[" + ", ".join(f"{v / unit:g}" for v in values) + "]"

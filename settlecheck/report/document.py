@@ -15,7 +15,7 @@ import numpy as np
 
 from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
-from settlecheck.report.deformation import deformation_part
+from settlecheck.report.deformation import deformation_part, held_deformation
 from settlecheck.report.transition import transition_section
 from settlecheck.study import timestamp
 from settlecheck.units import to_mm
@@ -432,6 +432,7 @@ def build_document(study, ctx: dict, governing_case=None, governing_result=None,
         "execution": res.get("execution", {}),
         "sensitivity": sens,
         "pier_deformation": deformation,
+        "held_deformation": held_deformation(rp),
         "data_sets": data_sets,
         "findings": conclusions(res, data_sets, ctx["refinement"]),
     }
