@@ -26,6 +26,7 @@ import numpy as np
 from settlecheck.config.deformation import MRAD, DeformationMode
 from settlecheck.excitation.deformation import RAIL_CENTRE_SPACING, cross_from_tilt
 from settlecheck.excitation.geometry import unit_settlement
+from settlecheck.rules.registry import STATIC_TWIST
 from settlecheck.units import MM, to_kmh
 
 
@@ -58,6 +59,13 @@ class SearchResult:
         Largest |relative miss| of the full runs at the surrogate d* [-].
     fallbacks : int
         Verifications that needed the secant fallback.
+    governed_by : str
+        ``dynamic`` (a dynamic rule of the runs) or ``static`` (a static check the mode moves: twist, settlement,
+        beam-end rotation), whichever reaches its limit first.
+    static_critical, static_rule_id : float or None, str or None
+        The smallest critical amplitude of those static checks and its rule (None: none within the range).
+    dynamic_critical, dynamic_rule_id : float or None, str or None
+        Where a static check governs: the dynamic rules' critical amplitude and rule (None: not reached).
     """
 
     search: str
@@ -74,6 +82,11 @@ class SearchResult:
     runs: int = 0
     max_verification_miss: float | None = None
     fallbacks: int = 0
+    governed_by: str = "dynamic"
+    static_critical: float | None = None
+    static_rule_id: str | None = None
+    dynamic_critical: float | None = None
+    dynamic_rule_id: str | None = None
 
     @property
     def scale(self) -> float:
@@ -83,6 +96,7 @@ class SearchResult:
     def to_json(self) -> dict:
         """Display form (results.json ``deformation``)."""
         key = f"critical_{self.unit}"
+        dyn = self.critical if self.governed_by == "dynamic" else self.dynamic_critical
         out = {
             "search": self.search,
             "status": self.status,
@@ -96,6 +110,11 @@ class SearchResult:
             "runs": self.runs,
             "max_verification_miss": self.max_verification_miss,
             "fallbacks": self.fallbacks,
+            "governed_by": self.governed_by,
+            f"static_critical_{self.unit}": None if self.static_critical is None else self.static_critical / self.scale,
+            "static_rule_id": self.static_rule_id,
+            f"dynamic_critical_{self.unit}": None if dyn is None else dyn / self.scale,
+            "dynamic_rule_id": self.rule_id if self.governed_by == "dynamic" else self.dynamic_rule_id,
         }
         if self.angle_deg is not None:
             t = self.critical
@@ -234,15 +253,16 @@ def run_deformation_study(rp, governing_of) -> DeformationResult | None:
     rp : ResolvedProject
         The study's project.
     governing_of : callable
-        ``governing_of(derived_rp) -> (GoverningCase, runs, verifications)``: the study's sweep of a derived
-        project (:func:`settlecheck.study.run_study` passes its own).
+        ``governing_of(derived_rp) -> (GoverningCase, runs, verifications, static checks, active rules)``: the
+        study's sweep of a derived project and its static checks (:func:`settlecheck.study.run_study` passes its
+        own).
     """
     if rp.project.deformation is None:
         return None
     components, rays = [], []
     for name, angle, modes in searches(rp):
         drp = derived_project(rp, modes)
-        gov, runs, verification = governing_of(drp)
+        gov, runs, verification, static, active = governing_of(drp)
         mode = next(iter(modes.values()))[0]
         upper = min(r[1] for _, r in modes.values())
         misses = [abs(v.relative_error) for v in verification if np.isfinite(v.relative_error)]
@@ -263,5 +283,45 @@ def run_deformation_study(rp, governing_of) -> DeformationResult | None:
             max(misses) if misses else None,
             sum(v.fallback is not None for v in verification),
         )
+        row = with_static(row, static, {a.id: a.rule.index for a in active}, {n: m for n, (m, _) in modes.items()})
         (components if angle is None else rays).append(row)
     return DeformationResult(tuple(components), tuple(rays))
+
+
+def moves(index: str, mode: DeformationMode) -> bool:
+    """Whether a search's mode moves a static rule's index: the twist by its cross settlement, the settlement and
+    beam-end rules by its vertical part."""
+    return any(mode.cross) if index in STATIC_TWIST else any(mode.vertical)
+
+
+def with_static(row: SearchResult, static, index_of: dict, modes: dict) -> SearchResult:
+    """``row`` governed by the smallest critical amplitude of the static checks its mode moves, where that is below
+    the dynamic one (the static limits bound the admissible region as they bound the admissible settlement)."""
+    cands = [
+        s
+        for s in static
+        if s.critical_settlement is not None
+        and moves(index_of[s.rule_id], modes[s.line])
+        and s.critical_settlement <= row.upper
+    ]
+    if not cands:
+        return row
+    s_min = min(cands, key=lambda s: s.critical_settlement)
+    dynamic = row.critical if row.status == "reached" else (0.0 if row.status == "fails-without-settlement" else None)
+    row = dataclasses.replace(row, static_critical=s_min.critical_settlement, static_rule_id=s_min.rule_id)
+    if dynamic is not None and dynamic <= s_min.critical_settlement:
+        return row
+    status = "fails-without-settlement" if s_min.critical_settlement == 0 else "reached"
+    return dataclasses.replace(
+        row,
+        status=status,
+        critical=s_min.critical_settlement,
+        rule_id=s_min.rule_id,
+        governed_by="static",
+        dynamic_critical=row.critical,
+        dynamic_rule_id=row.rule_id,
+        train=None,
+        speed=None,
+        realization=None,
+        line=s_min.line,
+    )

@@ -226,10 +226,11 @@ def run_study(
 
 
 def _governing_of(s: _Sweep) -> tuple:
-    """(governing case, runs, verifications) of a sweep: the threshold of a deformation search."""
+    """(governing case, runs, verifications, static checks, active rules) of a sweep: a deformation search."""
     a = s.rp.project.analysis
     rows = characteristic_rows(critical_rows(s.groups), a.characteristic, a.characteristic_k)
-    return governing_case(_split_companions(rows, companion_ids(s.crit))[0]), s.runs, s.verification
+    gov = governing_case(_split_companions(rows, companion_ids(s.crit))[0])
+    return gov, s.runs, s.verification, static_checks(s.rp, s.active, s.ctx), s.active
 
 
 def limit_verification_summary(rp, active: list[ActiveRule]) -> dict | None:

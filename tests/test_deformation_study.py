@@ -6,6 +6,7 @@ under a lateral pier displacement."""
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from settlecheck.deformation_study import (
     searches,
 )
 from settlecheck.excitation.deformation import RAIL_CENTRE_SPACING
-from settlecheck.results import GoverningCase
+from settlecheck.results import GoverningCase, StaticCheck
 from tests.test_pier_deformation import project_text, write
 
 DEFORMATION = '[deformation]\ncomponents = ["lateral", "tilt", "interaction"]\ninteraction_directions = 3\n'
@@ -77,28 +78,46 @@ def test_results_and_report_forms(rp):
     from settlecheck.report.document import Numbering
 
     calls = []
+    rule = SimpleNamespace
+    active = [
+        rule(id="TW", rule=rule(index="track_twist")),
+        rule(id="SD", rule=rule(index="pier_differential_settlement")),
+    ]
 
     def governing_of(drp):  # the study's sweep, replaced by a known answer per search
         name = drp.lines[0].mode.name
         calls.append(name)
+        static = [  # a twist check the tilt moves, a settlement check the settlement moves (the 45 deg ray: t cos 45)
+            StaticCheck("24 m", "TW", "twist", 1.5e-3, "mm", 0.004 if name == "tilt" else None),
+            StaticCheck("24 m", "SD", "differential", 5e-3, "mm", 0.005 / max(drp.lines[0].mode.vertical + (1e-9,))),
+        ]
         if name == "tilt":
-            return GoverningCase("not-reached"), 3, []
+            return GoverningCase("not-reached"), 3, [], static, active
         d = {"lateral": 0.009, "ray 0 deg": 0.022, "ray 45 deg": 0.012, "ray 90 deg": 0.009}[name]
-        return GoverningCase("reached", d, "CN.TB10621.CB_AY", Case("CRH380A", 300 / 3.6, "24 m", d, 0)), 4, []
+        gov = GoverningCase("reached", d, "CN.TB10621.CB_AY", Case("CRH380A", 300 / 3.6, "24 m", d, 0))
+        return gov, 4, [], static, active
 
     res = run_deformation_study(rp, governing_of)
     assert isinstance(res, DeformationResult) and len(calls) == 5
     js = res.to_json()
-    assert js["components"]["lateral"]["critical_mm"] == pytest.approx(9.0)
-    assert js["components"]["tilt"]["critical_mrad"] is None and js["components"]["tilt"]["range_top_mrad"] == 5.0
-    ray = js["interaction"][1]
-    assert ray["angle_deg"] == 45 and ray["critical_vertical_mm"] == pytest.approx(12 / np.sqrt(2))
-    assert ray["critical_lateral_mm"] == pytest.approx(12 / np.sqrt(2)) and ray["speed_kmh"] == pytest.approx(300)
+    lat = js["components"]["lateral"]  # moves neither the twist nor the settlement: the dynamic rule governs
+    assert (
+        lat["critical_mm"] == pytest.approx(9.0) and lat["governed_by"] == "dynamic" and lat["static_rule_id"] is None
+    )
+    tilt = js["components"]["tilt"]  # no dynamic rule within 5 mrad, the twist check at 4 mrad
+    assert tilt["critical_mrad"] == pytest.approx(4.0) and tilt["governed_by"] == "static" and tilt["rule_id"] == "TW"
+    assert tilt["dynamic_critical_mrad"] is None and tilt["train"] is None and tilt["range_top_mrad"] == 5.0
+    ray0 = js["interaction"][0]  # the settlement limit (5 mm) below the dynamic 22 mm
+    assert ray0["critical_vertical_mm"] == pytest.approx(5.0) and ray0["rule_id"] == "SD"
+    assert ray0["dynamic_critical_mm"] == pytest.approx(22.0) and ray0["dynamic_rule_id"] == "CN.TB10621.CB_AY"
+    ray = js["interaction"][1]  # 45 deg: settlement limit at t = 5 mm / cos 45 = 7.07 mm, below the dynamic 12 mm
+    assert ray["angle_deg"] == 45 and ray["critical_vertical_mm"] == pytest.approx(5.0)
+    assert ray["critical_lateral_mm"] == pytest.approx(5.0) and ray["governed_by"] == "static"
     pts = ray_points(js)
-    assert pts[0] == pytest.approx((0.0, 22.0, True)) and pts[2][0] == pytest.approx(9.0)
+    assert pts[0] == pytest.approx((0.0, 5.0, True)) and pts[2][0] == pytest.approx(9.0)
     part = deformation_part({"deformation": js}, Numbering())
     assert part["figure"]["svg"].startswith("<svg") and len(part["rows"]) == 5
-    assert part["rows"][1]["status"] == "not reached within the range"
+    assert part["rows"][1]["status"] == "reached" and part["rows"][1]["rule_id"] == "TW"
     assert SearchResult("tilt", "mrad", "reached", 2e-3, 5e-3).to_json()["critical_mrad"] == pytest.approx(2.0)
 
 

@@ -41,6 +41,9 @@ def search_rows(dfm: dict) -> list[dict]:
                 "runs": r["runs"],
                 "miss": r["max_verification_miss"],
                 "fallbacks": r["fallbacks"],
+                "governed_by": r["governed_by"],
+                "dynamic_critical": r[f"dynamic_critical_{unit}"],
+                "dynamic_rule_id": r["dynamic_rule_id"],
             }
         )
     return rows
@@ -65,7 +68,9 @@ def deformation_part(res: dict, num) -> dict | None:
     table = num.table(
         "deformation",
         "Critical deformation per component of the settled pier: each search scales its own component with the "
-        "others zero, by the superposition of unit responses verified by full runs (every reached rule). "
+        "others zero, by the superposition of unit responses verified by full runs (every reached rule); a static "
+        "check the component moves (twist by a tilt, the settlement and beam-end limits by a settlement) governs "
+        "where it is reached first. "
         f"Tilt: {conv['tilt']}, rail centres {conv['rail_centre_spacing_m']:g} m; lateral: {conv['lateral']}. "
         f"{conv['girders'][0].upper()}{conv['girders'][1:]}.",
         "critical",
