@@ -158,3 +158,19 @@ def test_the_report_names_the_held_deformation(rp):
     assert row["line"] == "24 m"
     assert "lateral displacement of the bearings [mm] [0, 2, 0, 0]" in row["text"]
     assert "tilt about the track axis [mrad] [0, 0, 0.5, 0]" in row["text"]
+
+
+def test_the_tilt_search_is_bounded_by_the_twist_of_its_own_mode(rp):
+    from settlecheck.analysis.twist import twist_inputs
+    from settlecheck.rules.evaluate import active_rules, static_rule_critical
+    from settlecheck.rules.registry import RuleRegistry
+
+    tilt = derived_project(rp, next(m for n, _, m in searches(rp) if n == "tilt"))
+    lc = LineContext(tilt, tilt.lines[0], 26.0)
+    twist = twist_inputs(lc, (-20.0, lc.geom.end + 20.0), [None])
+    tb = next(a for a in active_rules(RuleRegistry.discover(), tilt) if a.id == "CN.TB10621.TWIST")
+    crit = static_rule_critical(tb, lc.line.girders, 0.1, lc.settlement_shape, twist)
+    # 1.5 mm over 3 m x tilt x 1.5099 m / l_b0 (the girders' slope), +2.6 % of the rail's overshoot at the kinks
+    hand = 1.5e-3 * lc.line.girders[0].span / (3.0 * RAIL_CENTRE_SPACING)
+    assert hand / 1.04 < crit < hand
+    assert not any(lc.settlement_shape)  # the search moves no settlement: the settlement limits do not bound it
