@@ -174,3 +174,14 @@ def test_the_tilt_search_is_bounded_by_the_twist_of_its_own_mode(rp):
     hand = 1.5e-3 * lc.line.girders[0].span / (3.0 * RAIL_CENTRE_SPACING)
     assert hand / 1.04 < crit < hand
     assert not any(lc.settlement_shape)  # the search moves no settlement: the settlement limits do not bound it
+
+
+def test_a_search_case_is_named_by_its_mode_in_messages(rp):
+    from settlecheck.analysis.cases import Case, case_label
+
+    tilt = derived_project(rp, next(m for n, _, m in searches(rp) if n == "tilt"))
+    label = case_label(LineContext(tilt, tilt.lines[0], 26.0), Case("CRH380A", 300 / 3.6, "24 m", 0.0025, 0))
+    assert "tilt amplitude 2.5 mrad" in label and "settlement" not in label
+    assert "settlement 2.5 mm" in case_label(
+        LineContext(rp, rp.lines[0], 26.0), Case("CRH380A", 80.0, "24 m", 0.0025, 0)
+    )

@@ -148,6 +148,19 @@ def lateral_track_of(ctx: StudyContext) -> LateralTrack:
     return LateralTrack(a.rail_lateral_bending_stiffness, a.fastener_lateral_stiffness, a.fastener_lateral_damping)
 
 
+def case_label(lc: LineContext, case: Case) -> str:
+    """The case's name in messages; in a deformation search the amplitude of its mode in the mode's unit instead
+    of a settlement (docs/pier-deformation.md)."""
+    mode = lc.line.mode
+    if mode is None:
+        return case.label
+    scale = 1e-3  # mm or mrad per SI unit
+    return case.label.replace(
+        f"settlement {to_mm(case.settlement):.3g} mm",
+        f"{mode.name} amplitude {case.settlement / scale:.3g} {mode.unit}",
+    )
+
+
 def run_spatial_case(ctx: StudyContext, case: Case) -> SpatialResult:
     """Simulate one case on the spatial model (``[analysis] model = "spatial"``): same path, start and end as
     :func:`run_case`, the excitation of both rails from :meth:`LineContext.rail_excitation`."""
@@ -170,5 +183,5 @@ def run_spatial_case(ctx: StudyContext, case: Case) -> SpatialResult:
         x0,
         duration,
         numerics_of(ctx),
-        case.label,
+        case_label(lc, case),
     )
