@@ -185,3 +185,21 @@ def test_a_search_case_is_named_by_its_mode_in_messages(rp):
     assert "settlement 2.5 mm" in case_label(
         LineContext(rp, rp.lines[0], 26.0), Case("CRH380A", 80.0, "24 m", 0.0025, 0)
     )
+
+
+def test_a_lateral_search_through_the_study_adds_its_key_and_changes_no_other(tmp_path):
+    from settlecheck.study import run_study
+
+    text = project_text("lateral_profile_mm = [0, 2, 0, 0]\n")  # smooth track, one car: a few runs
+    text = text.replace('[track.irregularity]\nspectrum = "tbt3352_vertical"\nrealizations = 1\n', "")
+    plain = run_study(load_project(write(tmp_path, text)), jobs=1, use_cache=False, progress=False).results
+    f = write(tmp_path, text + '[deformation]\ncomponents = ["lateral"]\n')
+    res = run_study(load_project(f), jobs=1, use_cache=False, progress=False).results
+    assert "deformation" not in plain
+    for key in ("governing", "critical", "characteristic", "design_check", "static_checks", "verification", "runs"):
+        assert res[key] == plain[key], key
+    lat = res["deformation"]["components"]["lateral"]
+    # 2 mm are held in the base study; the search scales 1 mm of the settled pier from 0 with nothing else
+    assert lat["status"] == "reached" and 2.0 < lat["critical_mm"] < 20.0
+    assert lat["rule_id"] in ("CN.TB10621.CB_AY", "CN.TB10621.QP") and lat["governed_by"] == "dynamic"
+    assert lat["runs"] >= 3 and lat["max_verification_miss"] is not None  # verified by a full run
