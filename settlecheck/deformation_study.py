@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from settlecheck.config.deformation import MRAD, DeformationMode
+from settlecheck.config.deformation import DeformationMode
 from settlecheck.excitation.deformation import RAIL_CENTRE_SPACING, cross_from_tilt
 from settlecheck.excitation.geometry import unit_settlement
 from settlecheck.rules.registry import STATIC_TWIST
-from settlecheck.units import MM, to_kmh
+from settlecheck.units import MM, MRAD, to_kmh
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,15 @@ def to_kns_per_m(c_ns_per_m):
     return c_ns_per_m / 1e3
 
 
+MRAD = 1e-3
+"""1 mrad in rad."""
+
+
+def to_mrad(x_rad):
+    """Angle [rad] -> [mrad] (divided by :data:`MRAD`)."""
+    return x_rad / MRAD
+
+
 PERMILLE = 1e-3
 """One per mille [-] (an angle [rad] or a slope in per mille)."""
 

@@ -13,7 +13,7 @@ from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import Numerics, SimulationResult, Structure, TrackModel, run_lanes
 from settlecheck.config.sections import evaluation_extent, rail_pad, stack_index, stacks_of
 from settlecheck.model.coupled import SupportStacks, structure_on_grid, support_stacks
-from settlecheck.units import to_kmh, to_mm
+from settlecheck.units import to_kmh, to_mm, to_mrad
 
 if TYPE_CHECKING:  # the spatial model's modules load its kernel and contact code: imported where run
     from settlecheck.analysis.spatial_simulate import LateralTrack, SpatialResult
@@ -154,10 +154,9 @@ def case_label(lc: LineContext, case: Case) -> str:
     mode = lc.line.mode
     if mode is None:
         return case.label
-    scale = 1e-3  # mm or mrad per SI unit
+    amplitude = to_mrad(case.settlement) if mode.unit == "mrad" else to_mm(case.settlement)
     return case.label.replace(
-        f"settlement {to_mm(case.settlement):.3g} mm",
-        f"{mode.name} amplitude {case.settlement / scale:.3g} {mode.unit}",
+        f"settlement {to_mm(case.settlement):.3g} mm", f"{mode.name} amplitude {amplitude:.3g} {mode.unit}"
     )
 
 

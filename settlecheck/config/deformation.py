@@ -13,10 +13,8 @@ from dataclasses import dataclass
 
 from settlecheck.config._schema import spec
 from settlecheck.errors import InputError
-from settlecheck.units import MM
+from settlecheck.units import MM, MRAD
 
-MRAD = 1e-3
-"""1 mrad in rad."""
 MAX_LATERAL_MM = 200.0
 """Largest |value| of ``lateral_profile_mm`` [mm] (the settlement profile's bound; larger is taken for a unit
 mistake)."""

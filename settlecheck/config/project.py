@@ -19,7 +19,6 @@ from settlecheck.config._schema import from_dict, spec
 from settlecheck.config.deformation import (
     MAX_LATERAL_MM,
     MAX_TILT_MRAD,
-    MRAD,
     DeformationMode,
     DeformationSpec,
     check_line_profiles,
@@ -29,7 +28,7 @@ from settlecheck.config.textfile import parse_toml, read_user_file
 from settlecheck.config.variants import VariantSpec
 from settlecheck.config.verification import LoadedVerification, load_verification
 from settlecheck.errors import InputError
-from settlecheck.units import KMH, MM, to_kmh
+from settlecheck.units import KMH, MM, MRAD, to_kmh
 
 SCHEMA_VERSION = 1
 MAX_PROFILE_SETTLEMENT_MM = 200.0

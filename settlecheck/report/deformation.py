@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from settlecheck.report.figures import admissible_region
+from settlecheck.units import to_mm, to_mrad
 
 STATUS_TEXT = {
     "reached": "reached",
@@ -95,15 +96,15 @@ def held_deformation(rp) -> list[dict]:
         s = ln.spec
         parts = []
         if s.lateral_profile is not None and any(s.lateral_profile):
-            parts.append("lateral displacement of the bearings [mm] " + _listed(s.lateral_profile, 1e-3))
+            parts.append("lateral displacement of the bearings [mm] " + _listed(s.lateral_profile, to_mm))
         if s.tilt_profile is not None and any(s.tilt_profile):
-            parts.append("tilt about the track axis [mrad] " + _listed(s.tilt_profile, 1e-3))
+            parts.append("tilt about the track axis [mrad] " + _listed(s.tilt_profile, to_mrad))
         if s.cross_settlement_profile is not None and any(s.cross_settlement_profile):
-            parts.append("left minus right rail settlement [mm] " + _listed(s.cross_settlement_profile, 1e-3))
+            parts.append("left minus right rail settlement [mm] " + _listed(s.cross_settlement_profile, to_mm))
         if parts:
             out.append({"line": s.name, "text": "; ".join(parts)})
     return out
 
 
-def _listed(values, unit: float) -> str:
-    return "[" + ", ".join(f"{v / unit:g}" for v in values) + "]"
+def _listed(values, convert) -> str:
+    return "[" + ", ".join(f"{convert(v):g}" for v in values) + "]"
