@@ -1324,6 +1324,9 @@ class StudyResult:
     report: Any = field(default=None, compare=False, repr=False)
     """:class:`settlecheck.study.report_data.ReportData`: what the report shows beyond results.json (None until
     :func:`settlecheck.study.report_data.with_report_data`; not serialised)."""
+    deformation: Any = None
+    """:class:`settlecheck.study.deformation.DeformationResult`: the thresholds per deformation component of
+    ``[deformation]`` (None without the table)."""
 
     @property
     def dynamic_threshold(self) -> GoverningCase:
@@ -1459,7 +1462,7 @@ class StudyResult:
             },
             "not_evaluable": [r.to_json() for r in self.records if not r.evaluable],
             "transition": None if self.transition is None else self.transition.to_json(),
-        }
+        } | ({} if self.deformation is None else {"deformation": self.deformation.to_json()})
 
     @property
     def not_evaluable(self) -> tuple[RecordRow, ...]:

@@ -13,7 +13,7 @@ from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import Numerics, SimulationResult, Structure, TrackModel, run_lanes
 from settlecheck.config.sections import evaluation_extent, rail_pad, stack_index, stacks_of
 from settlecheck.model.coupled import SupportStacks, structure_on_grid, support_stacks
-from settlecheck.units import to_kmh, to_mm
+from settlecheck.units import to_kmh, to_mm, to_mrad
 
 if TYPE_CHECKING:  # the spatial model's modules load its kernel and contact code: imported where run
     from settlecheck.analysis.spatial_simulate import LateralTrack, SpatialResult
@@ -148,6 +148,18 @@ def lateral_track_of(ctx: StudyContext) -> LateralTrack:
     return LateralTrack(a.rail_lateral_bending_stiffness, a.fastener_lateral_stiffness, a.fastener_lateral_damping)
 
 
+def case_label(lc: LineContext, case: Case) -> str:
+    """The case's name in messages; in a deformation search the amplitude of its mode in the mode's unit instead
+    of a settlement (docs/pier-deformation.md)."""
+    mode = lc.line.mode
+    if mode is None:
+        return case.label
+    amplitude = to_mrad(case.settlement) if mode.unit == "mrad" else to_mm(case.settlement)
+    return case.label.replace(
+        f"settlement {to_mm(case.settlement):.3g} mm", f"{mode.name} amplitude {amplitude:.3g} {mode.unit}"
+    )
+
+
 def run_spatial_case(ctx: StudyContext, case: Case) -> SpatialResult:
     """Simulate one case on the spatial model (``[analysis] model = "spatial"``): same path, start and end as
     :func:`run_case`, the excitation of both rails from :meth:`LineContext.rail_excitation`."""
@@ -170,5 +182,5 @@ def run_spatial_case(ctx: StudyContext, case: Case) -> SpatialResult:
         x0,
         duration,
         numerics_of(ctx),
-        case.label,
+        case_label(lc, case),
     )

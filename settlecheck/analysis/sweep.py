@@ -10,6 +10,7 @@ rules layer.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,7 +105,14 @@ def group_inputs(rp, group: Group, criteria, method: str) -> dict:
             "criteria": [[c.id, to_dict(c.active.rule), c.limit_si] for c in criteria],
         }
         | _spatial_inputs(rp, train)
+        | ({} if line.mode is None else {"deformation_mode": _mode_inputs(line.mode)})
     )
+
+
+def _mode_inputs(mode) -> dict:
+    """The physics of a deformation search's mode (its name and display unit left out: equal modes share runs)."""
+    d = dataclasses.asdict(mode)
+    return {k: d[k] for k in ("vertical", "lateral", "cross")}
 
 
 def _spatial_inputs(rp, train) -> dict:

@@ -15,6 +15,7 @@ import numpy as np
 
 from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
+from settlecheck.report.deformation import deformation_part, held_deformation
 from settlecheck.report.transition import transition_section
 from settlecheck.study import timestamp
 from settlecheck.units import kmh_key, to_mm
@@ -390,6 +391,7 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
         )
     if study.design_check.outcomes:
         num.table("design_all", "Every dynamic rule and case at the design settlement (worst realization).", "critical")
+    deformation = deformation_part(res, num)
     top = max(ln["range_mm"][1] for ln in ctx["lines"])
     sens = sensitivity.build(res, num, top, study.characteristic_k)
     index_figs = _index_figures(num, study)
@@ -453,6 +455,8 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
         "load_cases": sections.load_cases(rp, len(study.seeds.realizations)),
         "execution": res.get("execution", {}),
         "sensitivity": sens,
+        "pier_deformation": deformation,
+        "held_deformation": held_deformation(rp),
         "data_sets": data_sets,
         "findings": conclusions(res, data_sets, ctx["refinement"]),
     }

@@ -133,7 +133,7 @@ def _changes(v) -> str:
     return "; ".join(parts)
 
 
-def _split_companions(rows, companions: set[str]):
+def split_companions(rows, companions: set[str]):
     """(rows of the rules themselves, rows of their companions at other measuring points)."""
     return [r for r in rows if r.rule_id not in companions], [r for r in rows if r.rule_id in companions]
 
@@ -228,7 +228,7 @@ def assemble(
     load_cases = train_load_cases(rp)
     groups = without_not_evaluable(groups, records)
     variant_sweeps = [(v, replace(vs, groups=without_not_evaluable(vs.groups, records))) for v, vs in variant_sweeps]
-    base_characteristic, _ = _split_companions(characteristic_rows(critical_rows(groups), statistic, k), companions)
+    base_characteristic, _ = split_companions(characteristic_rows(critical_rows(groups), statistic, k), companions)
     band, infos = _variant_band(base_characteristic, variant_sweeps, statistic, k)
     if p.project.verdict_basis == "envelope" and variant_sweeps:
         by_key: dict[tuple, list[GroupResult]] = {}
@@ -236,7 +236,7 @@ def assemble(
             for g in vs.groups:
                 by_key.setdefault((g.train, g.speed, g.line), []).append(g)
         groups = [envelope_group(g, by_key.get((g.train, g.speed, g.line), [])) for g in groups]
-    critical, companion_critical = _split_companions(critical_rows(groups), companions)
+    critical, companion_critical = split_companions(critical_rows(groups), companions)
     characteristic = characteristic_rows(critical, statistic, k)
     companion_characteristic = characteristic_rows(companion_critical, statistic, k)
     governing = governing_case(characteristic)

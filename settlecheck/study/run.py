@@ -36,8 +36,10 @@ from settlecheck.rules.evaluate import (
 )
 from settlecheck.rules.registry import RuleRegistry
 from settlecheck.rules.transition import transition_study
-from settlecheck.study.assemble import assemble
-from settlecheck.study.verification import apply_fallbacks, verify_reached
+from settlecheck.study.assemble import assemble, characteristic_rows, governing_case, split_companions
+from settlecheck.study.deformation import run_deformation_study
+from settlecheck.study.verdict import static_checks
+from settlecheck.study.verification import apply_fallbacks, companion_ids, critical_rows, verify_reached
 
 
 def cache_dir_of(rp, override: str | None = None, use_cache: bool = True) -> Path | None:
@@ -140,6 +142,7 @@ def run_study(
     for i, v in enumerate(rp.project.variants):
         vrp = apply_variant(rp, v, i)
         variant_sweeps.append((v, _sweep(vrp, registry, trains=affected_trains(rp, v), **opts)))
+    deformation = run_deformation_study(rp, lambda drp: _governing_of(_sweep(drp, registry, **opts)))
     sweep.WORKER_CONTEXTS.put(base.ctx)
     speeds = _admissible_speeds(base, cache, jobs, scheduler, progress)
     stats = base.stats
@@ -174,7 +177,16 @@ def run_study(
         inputs=inputs,
         environment=software_environment(),
         limit_verification=limit_verification_summary(rp, base.active),
+        deformation=deformation,
     )
+
+
+def _governing_of(s: _Sweep) -> tuple:
+    """(governing case, runs, verifications, static checks, active rules) of a sweep: a deformation search."""
+    a = s.rp.project.analysis
+    rows = characteristic_rows(critical_rows(s.groups), a.characteristic, a.characteristic_k)
+    gov = governing_case(split_companions(rows, companion_ids(s.crit))[0])
+    return gov, s.runs, s.verification, static_checks(s.rp, s.active, s.ctx), s.active
 
 
 def limit_verification_summary(rp, active: list[ActiveRule]) -> dict | None:

@@ -4,9 +4,11 @@ the notes page 1 states beside it.
 
 from __future__ import annotations
 
-from settlecheck.analysis.cases import Case
+from settlecheck.analysis import sweep
+from settlecheck.analysis.cases import Case, evaluation_zone
 from settlecheck.analysis.results import GroupResult
 from settlecheck.analysis.threshold import NOT_REACHED
+from settlecheck.analysis.twist import twist_inputs
 from settlecheck.config.project import design_settlement_source, profile_peak
 from settlecheck.results import (
     ClassificationRow,
@@ -39,13 +41,14 @@ def static_checks(rp, active: list[ActiveRule], ctx) -> list[StaticCheck]:
     for name, lc in ctx.lines.items():
         shape = lc.settlement_shape
         girders, gap = lc.line.girders, lc.line.spec.gap
+        twist = twist_inputs(lc, evaluation_zone(lc), sweep.realizations(rp))
         for a in active:
             if a.kind != "static" or not a.rule.applies_to(1.0, rp.project.track.track_type):
                 continue
-            d_crit = static_rule_critical(a, girders, gap, shape)
+            d_crit = static_rule_critical(a, girders, gap, shape, twist)
             row = StaticCheck(name, a.id, a.rule.title, a.limit_si, a.rule.unit, d_crit)
             if design is not None:
-                value = static_rule_value(a, girders, gap, shape, design)
+                value = static_rule_value(a, girders, gap, shape, design, twist)
                 o = outcome(a, value, f"line {name}")
                 row = StaticCheck(
                     name, a.id, a.rule.title, a.limit_si, a.rule.unit, d_crit, value, o.status, o.utilisation
