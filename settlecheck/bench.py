@@ -8,7 +8,9 @@ last lines are ``seconds_per_run_2epb_dt1e-4=``, ``seconds_per_run_2epb=``, ``se
 step), ``seconds_per_lane_run_2epb=`` (8 lanes, default step), ``seconds_per_run_stack_2epb=`` (the sleeper
 layer on the deck, ``sleeper_on_deck_zhai2004``, with its pad alone off the bridge; timed interleaved with the
 one-layer run; the ratio printed is the median of the per-pair ratios), ``spatial_to_vertical_ratio=`` and
-``seconds_per_run_spatial=`` (the same case on the spatial model, default step, with interleaved vertical runs);
+``seconds_per_run_spatial=`` (the same case on the spatial model, default step, with interleaved vertical runs),
+``spatial_lane_to_vertical_lane_ratio=`` and ``seconds_per_lane_run_spatial=`` (8 spatial lanes of one call against
+8 vertical lanes, calls interleaved, the median of the per-pair ratios; wall and CPU time printed);
 then the command-line figures of :mod:`settlecheck.bench_cli` (``cli_validate_seconds=``, ``cli_simulate_seconds=``,
 ``report_fresh_seconds=``, ``report_cached_seconds=``).
 """
@@ -182,21 +184,30 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
     )
     echo(f"spatial_to_vertical_ratio={out['spatial_ratio']:.3f}")
     echo(f"seconds_per_run_spatial={out['spatial']:.4f}")
+    lanes = spatial_lane_median_run(veh, profile, st, track, px0, speed, duration, default, repeats)
+    out["spatial_lane"] = lanes["spatial"]
+    out["spatial_lane_ratio"] = lanes["ratio"]
+    echo(
+        f"spatial model, {lanes['lanes']} lanes of one call, 2 elements/bay, dt = {default.dt:g} s: median "
+        f"{lanes['spatial']:.3f} s per lane-run ({lanes['spatial_cpu']:.3f} s CPU) against {lanes['vertical']:.3f} "
+        f"s ({lanes['vertical_cpu']:.3f} s CPU) per vertical lane-run, interleaved over {repeats}: ratio "
+        f"{lanes['ratio']:.2f} (CPU {lanes['ratio_cpu']:.2f}; medians of the per-pair ratios)"
+    )
+    echo(f"spatial_lane_to_vertical_lane_ratio={lanes['ratio']:.3f}")
+    echo(f"seconds_per_lane_run_spatial={lanes['spatial']:.4f}")
     from settlecheck.bench_cli import cli_benchmark
 
     out["cli"] = cli_benchmark(repeats, echo)
     return out
 
 
-def spatial_median_run(veh, profile, st, track, px0, speed, duration, num, repeats):
-    """Median and best seconds of the benchmark case on the spatial model (docs/spatial.md): the 8-car CRH380A
-    with its spatial data, the same structure and vertical profile on both rails, plus TB/T 3352 alignment,
-    cross-level and gauge samples. Each spatial run alternates with a vertical run of the same case (``veh``,
-    ``profile``), so that the ratio of the two is measured under the same machine load. Returns (median, min,
-    median of the interleaved vertical runs, last spatial result)."""
+def _spatial_case(profile, st, track, px0):
+    """The benchmark case on the spatial model (docs/spatial.md): the 8-car CRH380A with its spatial data, the
+    vertical ``profile`` [m] on both rails plus TB/T 3352 alignment, cross-level and gauge samples. Returns the
+    leading arguments of :func:`settlecheck.analysis.spatial_simulate.run_spatial` up to the profile spacing, and
+    the (n_x, 4) excitation [m]."""
     from settlecheck.analysis.context import PROFILE_DX
-    from settlecheck.analysis.simulate import run
-    from settlecheck.analysis.spatial_simulate import LateralTrack, run_spatial
+    from settlecheck.analysis.spatial_simulate import LateralTrack
     from settlecheck.config import library
     from settlecheck.contact.geometry import contact_table
     from settlecheck.contact.profiles import profile as profile_of
@@ -232,19 +243,21 @@ def spatial_median_run(veh, profile, st, track, px0, speed, duration, num, repea
         ).z[:n]
         for c in COMPONENTS[1:]
     ]  # fmt: skip
-    exc = rail_excitation(profile, *lateral)
-    args = (
-        train,
-        contact_arrays(table),
-        track,
-        LateralTrack(RAIL_LATERAL_BENDING_STIFFNESS, FASTENER_LATERAL_STIFFNESS, FASTENER_LATERAL_DAMPING),
-        st,
-        px0,
-        PROFILE_DX,
-        exc,
-        speed,
-        -100.0,
-    )
+    lat = LateralTrack(RAIL_LATERAL_BENDING_STIFFNESS, FASTENER_LATERAL_STIFFNESS, FASTENER_LATERAL_DAMPING)
+    return (train, contact_arrays(table), track, lat, st, px0, PROFILE_DX), rail_excitation(profile, *lateral)
+
+
+def spatial_median_run(veh, profile, st, track, px0, speed, duration, num, repeats):
+    """Median and best seconds of the benchmark case on the spatial model (:func:`_spatial_case`). Each spatial
+    run alternates with a vertical run of the same case (``veh``, ``profile``), so that the ratio of the two is
+    measured under the same machine load. Returns (median, min, median of the interleaved vertical runs, last
+    spatial result)."""
+    from settlecheck.analysis.context import PROFILE_DX
+    from settlecheck.analysis.simulate import run
+    from settlecheck.analysis.spatial_simulate import run_spatial
+
+    lead, exc = _spatial_case(profile, st, track, px0)
+    args = (*lead, exc, speed, -100.0)
     run_spatial(*args, 0.01, num)  # compile or cache load
     times, vertical = [], []
     for _ in range(repeats):
@@ -255,3 +268,45 @@ def spatial_median_run(veh, profile, st, track, px0, speed, duration, num, repea
         run(veh, track, st, px0, PROFILE_DX, profile, speed, -100.0, duration, num)
         vertical.append(time.perf_counter() - t0)
     return statistics.median(times), min(times), statistics.median(vertical), res
+
+
+def spatial_lane_median_run(veh, profile, st, track, px0, speed, duration, num, repeats):
+    """Seconds per lane-run of the benchmark case on the spatial model (:func:`_spatial_case`) as
+    the largest of :data:`~settlecheck.analysis.simulate.LANE_COUNTS` lanes of one kernel call (the excitation
+    scaled by 1 + 0.05 k in lane k), each call alternating with a call of as many vertical lanes of the same case.
+    Returns a dict: the medians of the wall and the CPU seconds per lane-run of both models and the median of
+    the per-pair ratios (spatial over vertical, wall and CPU)."""
+    from settlecheck.analysis.context import PROFILE_DX
+    from settlecheck.analysis.simulate import LANE_COUNTS, run_lanes
+    from settlecheck.analysis.spatial_simulate import run_spatial_lanes
+
+    n_lanes = LANE_COUNTS[-1]
+    lead, exc = _spatial_case(profile, st, track, px0)
+    excs = [exc * (1.0 + 0.05 * k) for k in range(n_lanes)]
+    profiles = [profile * (1.0 + 0.05 * k) for k in range(n_lanes)]
+
+    def spatial(d):
+        return run_spatial_lanes(*lead, excs, speed, -100.0, d, num)
+
+    def vertical(d):
+        return run_lanes(veh, track, st, px0, PROFILE_DX, profiles, speed, -100.0, d, num)
+
+    spatial(0.01)  # compile or cache load
+    vertical(0.01)
+    wall: dict = {"spatial": [], "vertical": []}
+    cpu: dict = {"spatial": [], "vertical": []}
+    for _ in range(repeats):  # interleaved: the load of a shared machine hits both alike
+        for name, fn in (("spatial", spatial), ("vertical", vertical)):
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn(duration)
+            wall[name].append((time.perf_counter() - t0) / n_lanes)
+            cpu[name].append((time.process_time() - c0) / n_lanes)
+    return {
+        "lanes": n_lanes,
+        "spatial": statistics.median(wall["spatial"]),
+        "vertical": statistics.median(wall["vertical"]),
+        "spatial_cpu": statistics.median(cpu["spatial"]),
+        "vertical_cpu": statistics.median(cpu["vertical"]),
+        "ratio": statistics.median(a / b for a, b in zip(wall["spatial"], wall["vertical"])),
+        "ratio_cpu": statistics.median(a / b for a, b in zip(cpu["spatial"], cpu["vertical"])),
+    }

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from settlecheck._kernels import slp_vectorize
-from settlecheck.analysis.simulate import LANE_COUNTS, Numerics, _lane_chunks, run, run_lanes
+from settlecheck.analysis.simulate import LANE_COUNTS, Numerics, lane_chunks, run, run_lanes
 from settlecheck.config import library
 from settlecheck.config.library import G_ACCEL
 from settlecheck.excitation import geometry as G
@@ -62,7 +62,7 @@ def test_each_lane_equals_the_single_lane_kernel(n_profiles, margin):
 
 def test_lane_chunks_cover_every_run_once():
     for n in range(1, 20):
-        chunks = _lane_chunks(n)
+        chunks = lane_chunks(n)
         assert all(c in LANE_COUNTS for _, c in chunks)
         covered = [first + k for first, c in chunks for k in range(c) if first + k < n]
         assert covered == list(range(n))

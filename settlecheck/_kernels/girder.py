@@ -7,7 +7,7 @@ m_m qdd_m + c_m qd_m + k_m q_m = sum_j phi_m(x_j) F_j, F_j the force of rail sea
 **One coupling path**: every model computes the girder motion under the window's seats
 (:func:`seat_motion`), its seat forces (the rail pad, :func:`pad_seat_forces`, or the lowest layer of a support
 stack, :func:`stack_seat_forces`) and then :func:`girder_accelerations`, the modal projection and the modal equations.
-The spatial model carries the two rails as two lanes and lets one girder carry both
+The spatial model carries the two rails of each run as two lanes and lets one girder carry both
 (:func:`two_rail_girder_accelerations`); a girder degree of freedom that distinguishes the rails (torsion,
 lateral bending) changes that function, :class:`settlecheck.model.kernel_records.Girders` and the modal data
 only.
@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from settlecheck._kernels import jit_noalias
-from settlecheck._kernels.rail import RAILS, U
+from settlecheck._kernels.rail import U
 
 MAX_SUPPORT_MASSES = 2
 """Lumped masses per support stack (three layers) [-]; the support state holds this many per window fastener."""
@@ -193,7 +193,8 @@ def girder_accelerations(lanes, girders, fast0, seats, q_new, qd_new, qdd):
 
 @jit_noalias
 def _average_lanes(a):
-    """Make both lanes of a 2-lane girder array their mean (one girder carries both rails)."""
+    """Make both rail lanes (2 l, 2 l + 1) of every run l of a girder array their mean (one girder carries both
+    rails)."""
     for i in range(a.shape[0] // 2):
         m = 0.5 * (a[2 * i] + a[2 * i + 1])
         a[2 * i] = m
@@ -201,16 +202,16 @@ def _average_lanes(a):
 
 
 @jit_noalias
-def two_rail_girder_accelerations(girders, rail, fast0, rs, seats, q_new, qd_new, qdd):
-    """Modal accelerations of girders that carry both rails (the two lanes of the spatial kernel's rails), from
-    the pad forces of both rails, Eq. (G1) [m/s^2].
+def two_rail_girder_accelerations(lanes, girders, rail, fast0, rs, seats, q_new, qd_new, qdd):
+    """Modal accelerations of girders that carry both rails (the rail lanes of the spatial kernel: ``lanes`` has
+    two per run, lane 2 l + s = rail s of run l), from the pad forces of both rails, Eq. (G1) [m/s^2].
 
-    The girder modes are vertical bending only: each rail's seats drive a lane of its own and the two lanes are
-    averaged (one girder, both rails on it, each rail carrying its share of the modal mass). A torsion or
-    lateral-bending mode would instead project the left and right seat forces with their lever arms onto the
+    The girder modes are vertical bending only: each rail's seats drive a lane of its own and the two lanes of
+    a run are averaged (one girder, both rails on it, each rail carrying its share of the modal mass). A torsion
+    or lateral-bending mode would instead project the left and right seat forces with their lever arms onto the
     modes here."""
-    pad_seat_forces(RAILS, rail, rs, seats)
-    girder_accelerations(RAILS, girders, fast0, seats, q_new, qd_new, qdd)
+    pad_seat_forces(lanes, rail, rs, seats)
+    girder_accelerations(lanes, girders, fast0, seats, q_new, qd_new, qdd)
     _average_lanes(qdd)
 
 

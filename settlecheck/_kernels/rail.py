@@ -27,7 +27,8 @@ U = np.uint64
 negative-index wraparound that would hide the consecutive lane addresses from the vectoriser."""
 _U = U
 RAILS = (0, 0)
-"""Lane tuple of the two-rail stages: two lanes, the left (0) and the right (1) rail."""
+"""Lane tuple of the two-rail stages of one spatial run: two lanes, the left (0) and the right (1) rail (``L``
+spatial runs have ``2 L`` rail lanes, lane ``2 l + s`` = rail s of run l)."""
 
 
 @jit_noalias
@@ -515,9 +516,10 @@ def wheel_shape_functions(x_lead, x0, wheel_offset, elem_len, n_dof, resp_half, 
 
 
 @jit_noalias
-def two_rail_at(shp, w, e, u, lane):
-    """Rail field ``u`` of rail ``lane`` (2 lanes) interpolated under wheel ``w`` in element ``e`` [m, m/s, m/s^2]."""
+def rail_at(shp, w, e, u, lane, n_lanes):
+    """Rail field ``u`` (flat, ``n_lanes`` lanes innermost) of lane ``lane`` interpolated under wheel ``w`` in
+    element ``e`` [m, m/s, m/s^2]; the spatial kernel's rail lanes are 2 per run (left, right rail)."""
     s = 0.0
     for k in range(4):
-        s += shp[w, k] * u[(2 * e + k) * 2 + lane]
+        s += shp[w, k] * u[U((2 * e + k) * n_lanes + lane)]
     return s

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from settlecheck._kernels import jit_noalias
-from settlecheck._kernels.rail import two_rail_at
+from settlecheck._kernels.rail import rail_at
 
 
 class VerticalChannels(NamedTuple):
@@ -43,19 +43,20 @@ class VerticalChannels(NamedTuple):
 
 
 class SpatialChannels(NamedTuple):
-    """The arrays the spatial recorder reads (built once per call).
+    """The arrays the spatial recorder reads (built once per call; flat, lanes innermost: ``L`` runs, ``2 L``
+    rail lanes).
 
     Attributes
     ----------
-    acc : ndarray (n_cars * 35,)
+    acc : ndarray (n_cars * 35 * L,)
         Car accelerations [m/s^2, rad/s^2].
-    qy : ndarray (n_ws * 4,)
+    qy : ndarray (n_ws * 4 * L,)
         Q_L, Y_L, Q_R, Y_R of every wheelset [N].
-    shift : ndarray (n_ws,)
+    shift : ndarray (n_ws * L,)
         Wheelset lateral shifts [m].
-    q, qdd : ndarray (n_girders * n_modes * 2,)
+    q, qdd : ndarray (n_girders * n_modes * 2 L,)
         Modal coordinates [m] and accelerations [m/s^2].
-    uz : ndarray (n_dof * 2,)
+    uz : ndarray (n_dof * 2 L,)
         Vertical rail displacement [m, rad].
     elem, shp : ndarray (n_ws,), (n_ws, 4)
         Element and shape functions under each wheelset.
@@ -132,9 +133,11 @@ def scale_block(outputs, out_i, inv):
 
 
 @jit_noalias
-def spatial_record(vehicle, girders, ch, out_i, outputs):
-    """Add the current output values to block ``out_i`` (docs/spatial.md, 'Outputs'); ``ch``
-    (:class:`SpatialChannels`) holds the arrays it reads."""
+def spatial_record(lanes, vehicle, girders, ch, out_i, outputs):
+    """Add the current output values of every run lane to block ``out_i`` (docs/spatial.md, 'Outputs'); ``ch``
+    (:class:`SpatialChannels`) holds the arrays it reads, ``outputs`` has the lane as last axis."""
+    n_lanes = len(lanes)
+    nr = 2 * n_lanes
     acc, qy, shift, q, qdd, uz, elem, shp = ch.acc, ch.qy, ch.shift, ch.q, ch.qdd, ch.uz, ch.elem, ch.shp
     out_body, out_lat, out_bogie, out_qy = outputs.carbody, outputs.carbody_lateral, outputs.bogie, outputs.wheel_forces
     out_girder, out_rail, out_shift = outputs.girder, outputs.rail, outputs.wheelset_shift
@@ -144,29 +147,34 @@ def spatial_record(vehicle, girders, ch, out_i, outputs):
     n_g, n_m = g_mid.shape
     for c in range(n_cars):
         base = c * nd
-        out_body[out_i, c, 0] += acc[base + 1]
-        out_body[out_i, c, 1] += acc[base + 3]
-        out_lat[out_i, c, 0] += acc[base + 0]
-        out_lat[out_i, c, 1] += acc[base + 2]
-        out_lat[out_i, c, 2] += acc[base + 4]
-        out_bogie[out_i, c, 0] += acc[base + 5 + 1]
-        out_bogie[out_i, c, 1] += acc[base + 10 + 1]
-    for i in range(qy.shape[0]):
-        out_qy[out_i, i] += qy[i]
-    for w in range(shift.shape[0]):
-        out_shift[out_i, w] += shift[w]
+        for lane in range(n_lanes):
+            out_body[out_i, c, 0, lane] += acc[(base + 1) * n_lanes + lane]
+            out_body[out_i, c, 1, lane] += acc[(base + 3) * n_lanes + lane]
+            out_lat[out_i, c, 0, lane] += acc[(base + 0) * n_lanes + lane]
+            out_lat[out_i, c, 1, lane] += acc[(base + 2) * n_lanes + lane]
+            out_lat[out_i, c, 2, lane] += acc[(base + 4) * n_lanes + lane]
+            out_bogie[out_i, c, 0, lane] += acc[(base + 5 + 1) * n_lanes + lane]
+            out_bogie[out_i, c, 1, lane] += acc[(base + 10 + 1) * n_lanes + lane]
+    for i in range(out_qy.shape[1]):
+        for lane in range(n_lanes):
+            out_qy[out_i, i, lane] += qy[i * n_lanes + lane]
+    for w in range(out_shift.shape[1]):
+        for lane in range(n_lanes):
+            out_shift[out_i, w, lane] += shift[w * n_lanes + lane]
     for g in range(n_g):
-        zm = 0.0
-        am = 0.0
-        for m in range(n_m):
-            zm += g_mid[g, m] * q[(g * n_m + m) * 2]
-            am += g_mid[g, m] * qdd[(g * n_m + m) * 2]
-        out_girder[out_i, g, 0] += zm
-        out_girder[out_i, g, 1] += am
-        # modal accelerations after the mid-span channels when the caller allocates room (deck along the girder)
-        for m in range(out_girder.shape[2] - 2):
-            out_girder[out_i, g, 2 + m] += qdd[(g * n_m + m) * 2]
-    out_rail[out_i] += two_rail_at(shp, 0, elem[0], uz, 0)
+        for lane in range(n_lanes):
+            zm = 0.0
+            am = 0.0
+            for m in range(n_m):
+                zm += g_mid[g, m] * q[(g * n_m + m) * nr + 2 * lane]
+                am += g_mid[g, m] * qdd[(g * n_m + m) * nr + 2 * lane]
+            out_girder[out_i, g, 0, lane] += zm
+            out_girder[out_i, g, 1, lane] += am
+            # modal accelerations after the mid-span channels when the caller allocates room (deck along the girder)
+            for m in range(out_girder.shape[2] - 2):
+                out_girder[out_i, g, 2 + m, lane] += qdd[(g * n_m + m) * nr + 2 * lane]
+    for lane in range(n_lanes):
+        out_rail[out_i, lane] += rail_at(shp, 0, elem[0], uz, 2 * lane, nr)
 
 
 @jit_noalias
@@ -176,7 +184,6 @@ def scale_spatial_block(outputs, out_i, inv):
         blk = a[out_i].ravel()
         for i in range(blk.shape[0]):
             blk[i] *= inv
-    for a in (outputs.wheel_forces[out_i], outputs.wheelset_shift[out_i]):
+    for a in (outputs.wheel_forces[out_i].ravel(), outputs.wheelset_shift[out_i].ravel(), outputs.rail[out_i]):
         for i in range(a.shape[0]):
             a[i] *= inv
-    outputs.rail[out_i] *= inv

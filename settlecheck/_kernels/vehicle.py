@@ -61,28 +61,36 @@ def vehicle_accelerations(lanes, vehicle, x_new, v_new, force, acc):
 
 
 @jit_noalias
-def maxwell_update(vehicle, v, v_new, smx, dt):
+def maxwell_update(lanes, vehicle, v, v_new, smx, dt):
     """Exact update of the series-joint damper states s' = b . q' - (k_j / c) s over one step with the mean
-    velocity of the step [m] (docs/spatial.md, 'Vehicle'); b over its non-zero entries ``vehicle.maxwell_index``."""
+    velocity of the step [m] (docs/spatial.md, 'Vehicle'); b over its non-zero entries ``vehicle.maxwell_index``.
+    Flat arrays of rows of ``len(lanes)`` (lanes innermost: ``v[(c * 35 + i) * L + l]``, ``smx[(c * n_mx + m) * L
+    + l]``)."""
+    n_lanes = len(lanes)
     mass, mx_b, mx_rate, mx_idx = vehicle.mass, vehicle.maxwell_b, vehicle.maxwell_rate, vehicle.maxwell_index
     n_cars, nd = mass.shape
     n_mx = mx_b.shape[1]
     for c in range(n_cars):
         for m in range(n_mx):
-            bv = 0.0
-            for q in range(mx_idx.shape[2]):
-                i = mx_idx[c, m, q]
-                if i < 0:
-                    break
-                bv += mx_b[c, m, i] * 0.5 * (v[c * nd + i] + v_new[c * nd + i])
             rate = mx_rate[c, m]
             decay = math.exp(-rate * dt)
-            smx[c * n_mx + m] = smx[c * n_mx + m] * decay + bv * (1.0 - decay) / rate
+            row = (c * n_mx + m) * n_lanes
+            for lane in range(n_lanes):
+                bv = 0.0
+                for q in range(mx_idx.shape[2]):
+                    i = mx_idx[c, m, q]
+                    if i < 0:
+                        break
+                    r = U((c * nd + i) * n_lanes + lane)
+                    bv += mx_b[c, m, i] * 0.5 * (v[r] + v_new[r])
+                smx[U(row + lane)] = smx[U(row + lane)] * decay + bv * (1.0 - decay) / rate
 
 
 @jit_noalias
-def spatial_vehicle_accelerations(vehicle, x, v, smx, gen, acc):
-    """Car accelerations M^-1 (F_g - K q - C q' - sum k_j s b + Q_contact) [m/s^2, rad/s^2] (docs/spatial.md)."""
+def spatial_vehicle_accelerations(lanes, vehicle, x, v, smx, gen, acc):
+    """Car accelerations M^-1 (F_g - K q - C q' - sum k_j s b + Q_contact) [m/s^2, rad/s^2] (docs/spatial.md);
+    flat arrays of rows of ``len(lanes)`` (lanes innermost, as :func:`maxwell_update`)."""
+    n_lanes = len(lanes)
     mass, k, c, grav = vehicle.mass, vehicle.stiffness, vehicle.damping, vehicle.gravity
     nz_row, nz_col, mx_b = vehicle.nz_row, vehicle.nz_col, vehicle.maxwell_b
     mx_k, mx_idx = vehicle.maxwell_joint, vehicle.maxwell_index
@@ -91,17 +99,30 @@ def spatial_vehicle_accelerations(vehicle, x, v, smx, gen, acc):
     for car in range(n_cars):
         base = car * nd
         for i in range(nd):
-            acc[base + i] = grav[car, i] + gen[base + i]
+            r = (base + i) * n_lanes
+            for lane in range(n_lanes):
+                acc[U(r + lane)] = grav[car, i] + gen[U(r + lane)]
         for z in range(nz_row.shape[0]):
             i = nz_row[z]
             j = nz_col[z]
-            acc[base + i] -= k[car, i, j] * x[base + j] + c[car, i, j] * v[base + j]
+            kij, cij = k[car, i, j], c[car, i, j]
+            ri = (base + i) * n_lanes
+            rj = (base + j) * n_lanes
+            for lane in range(n_lanes):
+                acc[U(ri + lane)] -= kij * x[U(rj + lane)] + cij * v[U(rj + lane)]
         for m in range(n_mx):
-            fm = mx_k[car, m] * smx[car * n_mx + m]
+            km = mx_k[car, m]
+            rm = (car * n_mx + m) * n_lanes
             for q in range(mx_idx.shape[2]):
                 i = mx_idx[car, m, q]
                 if i < 0:
                     break
-                acc[base + i] -= fm * mx_b[car, m, i]
+                b = mx_b[car, m, i]
+                ri = (base + i) * n_lanes
+                for lane in range(n_lanes):
+                    acc[U(ri + lane)] -= (km * smx[U(rm + lane)]) * b
         for i in range(nd):
-            acc[base + i] /= mass[car, i]
+            mi = mass[car, i]
+            r = (base + i) * n_lanes
+            for lane in range(n_lanes):
+                acc[U(r + lane)] /= mi

@@ -120,7 +120,7 @@ def run_cases(ctx: StudyContext, cases: Sequence[Case]) -> list[SimulationResult
     veh = ctx.vehicles[first.train]
     a = ctx.rp.project.analysis
     if a.model == "spatial":
-        return [run_spatial_case(ctx, c) for c in cases]
+        return run_spatial_cases(ctx, cases)
     x0 = lc.run_start
     x_end = lc.record_zone[1] + veh.length
     duration = (x_end - x0) / first.speed
@@ -151,13 +151,21 @@ def lateral_track_of(ctx: StudyContext) -> LateralTrack:
 def run_spatial_case(ctx: StudyContext, case: Case) -> SpatialResult:
     """Simulate one case on the spatial model (``[analysis] model = "spatial"``): same path, start and end as
     :func:`run_case`, the excitation of both rails from :meth:`LineContext.rail_excitation`."""
-    from settlecheck.analysis.spatial_simulate import run_spatial
+    return run_spatial_cases(ctx, [case])[0]
 
-    lc = ctx.lines[case.line]
-    train, contact = ctx.spatial[case.train]
+
+def run_spatial_cases(ctx: StudyContext, cases: Sequence[Case]) -> list[SpatialResult]:
+    """Simulate cases of one (train, speed, line) group on the spatial model together, as lanes of one kernel
+    call (:func:`settlecheck.analysis.spatial_simulate.run_spatial_lanes`); each result equals that of
+    :func:`run_spatial_case`."""
+    from settlecheck.analysis.spatial_simulate import run_spatial_lanes
+
+    first = cases[0]
+    lc = ctx.lines[first.line]
+    train, contact = ctx.spatial[first.train]
     x0 = lc.run_start
-    duration = (lc.record_zone[1] + train.length - x0) / case.speed
-    return run_spatial(
+    duration = (lc.record_zone[1] + train.length - x0) / first.speed
+    return run_spatial_lanes(
         train,
         contact,
         track_of(ctx),
@@ -165,10 +173,10 @@ def run_spatial_case(ctx: StudyContext, case: Case) -> SpatialResult:
         structure_of(lc),
         lc.profile_x[0],
         PROFILE_DX,
-        lc.rail_excitation(case.settlement, case.realization),
-        case.speed,
+        [lc.rail_excitation(c.settlement, c.realization) for c in cases],
+        first.speed,
         x0,
         duration,
         numerics_of(ctx),
-        case.label,
+        [c.label for c in cases],
     )

@@ -307,7 +307,7 @@ def check_window_margin(numerics: Numerics, track: TrackModel) -> None:
         )
 
 
-def _lane_chunks(n: int) -> list[tuple[int, int]]:
+def lane_chunks(n: int) -> list[tuple[int, int]]:
     """(first, lane count) of the kernel calls that run ``n`` runs: chunks of the largest lane count, the
     rest in the smallest compiled count that holds it (padded)."""
     big = LANE_COUNTS[-1]
@@ -433,7 +433,7 @@ def run_lanes(
     x_wheels = x_lead0 - veh.wheel_offset
     grid_x = profile_x0 + profile_dx * np.arange(len(profiles[0]))
     results: list[SimulationResult] = []
-    for first, n_lanes in _lane_chunks(len(profiles)):
+    for first, n_lanes in lane_chunks(len(profiles)):
         idx = [min(first + k, len(profiles) - 1) for k in range(n_lanes)]  # padded lanes repeat the last run
         prof = np.ascontiguousarray(np.stack([np.asarray(profiles[i], dtype=float) for i in idx], axis=1))
         xv = np.stack([static_vehicle(veh, zr, np.interp(x_wheels, grid_x, prof[:, k])) for k in range(n_lanes)], 1)

@@ -9,19 +9,33 @@ vertical index and rule applies unchanged, plus the lateral channels.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import numpy as np
 
 from settlecheck._kernels import STATUS_OK, slp_vectorize
-from settlecheck._kernels.spatial import spatial_kernel
-from settlecheck.analysis.simulate import Numerics, SimulationResult, check_stability, rail_factor, raise_diverged
+from settlecheck._kernels.spatial import N_EXCITATION, spatial_kernel
+from settlecheck.analysis.simulate import (
+    Numerics,
+    SimulationResult,
+    check_stability,
+    lane_chunks,
+    rail_factor,
+    raise_diverged,
+)
 from settlecheck.model.coupled import Structure, TrackModel, window_layout
 from settlecheck.model.kernel_records import Excitation, Rail, SpatialRails
-from settlecheck.model.spatial_coupled import ContactArrays, SpatialTrain, spatial_kernel_inputs, static_state
+from settlecheck.model.spatial_coupled import (
+    ContactArrays,
+    SpatialTrain,
+    lane_stack,
+    spatial_kernel_inputs,
+    static_state,
+)
 
-__all__ = ["LateralTrack", "SpatialResult", "run_spatial"]
+__all__ = ["LateralTrack", "SpatialResult", "run_spatial", "run_spatial_lanes"]
 
 
 @dataclass(frozen=True)
@@ -111,6 +125,41 @@ def run_spatial(
     NumericalError
         On divergence or an unstable configuration.
     """
+    args = (train, contact, track, lateral, structure, profile_x0, profile_dx)
+    return run_spatial_lanes(*args, [excitation], speed, x_lead0, duration, numerics, [label])[0]
+
+
+def run_spatial_lanes(
+    train: SpatialTrain,
+    contact: ContactArrays,
+    track: TrackModel,
+    lateral: LateralTrack,
+    structure: Structure,
+    profile_x0: float,
+    profile_dx: float,
+    excitations: Sequence[np.ndarray],
+    speed: float,
+    x_lead0: float,
+    duration: float,
+    numerics: Numerics = Numerics(),
+    labels: Sequence[str] | None = None,
+) -> list[SpatialResult]:
+    """Run the coupled spatial model for several excitations at once (lanes of one kernel call: runs that share
+    train, speed, line and numerics); same parameters as :func:`run_spatial` but a sequence of excitations
+    (each (n_x, 4) on the grid ``profile_x0``, ``profile_dx`` [m]: vertical left, vertical right, lateral left,
+    lateral right [m]) and of labels. Every result equals that of :func:`run_spatial` with its excitation (to
+    rounding, tested to 1e-12 relative).
+
+    Raises
+    ------
+    NumericalError
+        On divergence (naming the run's label) or an unstable configuration.
+    """
+    labels = list(labels) if labels is not None else [""] * len(excitations)
+    if len(labels) != len(excitations):
+        raise ValueError("one label per excitation")
+    if any(np.shape(e) != np.shape(excitations[0]) or np.ndim(e) != 2 or np.shape(e)[1] != 4 for e in excitations):
+        raise ValueError("every excitation must be an (n_x, 4) array on the same grid")
     # the vertical model's stability limits, with the spatial wheelsets and the profile Hertz constants
     n_w = train.static_load.size
     g_min = float(np.min(contact.table[:, [5, 11]]))  # the Hertz constants of both sides
@@ -127,7 +176,7 @@ def run_spatial(
     except ValueError as exc:
         from settlecheck.errors import NumericalError
 
-        raise NumericalError(f"{label}: {exc}") from None
+        raise NumericalError(f"{labels[0]}: {exc}") from None
     epb, dt, gam, bet = numerics.elements_per_bay, numerics.dt, numerics.rail_gamma, numerics.rail_beta
     win_z, factor_z = rail_factor(
         track.ei, track.mass_per_length, track.k_p, track.c_p, lf, epb, lay.n_bays, dt, gam, bet
@@ -135,35 +184,50 @@ def run_spatial(
     win_y, factor_y = rail_factor(
         lateral.ei, track.mass_per_length, lateral.k_p, lateral.c_p, lf, epb, lay.n_bays, dt, gam, bet
     )
-    grid_x = profile_x0 + profile_dx * np.arange(excitation.shape[0])
-    start = static_state(train, contact, win_z, win_y, lay.x0, x_lead0, excitation, grid_x)
     rails = SpatialRails(
         vertical=Rail(factor_z, epb, win_z.element_length, lf, track.k_p, track.c_p, gam, bet),
         lateral=Rail(factor_y, epb, win_y.element_length, lf, lateral.k_p, lateral.c_p, gam, bet),
     )
-    exc = Excitation(np.ascontiguousarray(excitation, dtype=float).ravel(), float(profile_x0), float(profile_dx))
-    records = spatial_kernel_inputs(train, contact, rails, structure, lay, numerics, (speed, x_lead0), exc, start)
-    outputs = records[-1]
-    fail = np.zeros(3, dtype=np.int64)
-    with slp_vectorize():  # the two-rail lanes of the rail helpers, as in the vertical driver
-        status = spatial_kernel(*records, fail)
-    if status != STATUS_OK:
-        raise_diverged(status, fail, numerics, label)
+    grid_x = profile_x0 + profile_dx * np.arange(np.shape(excitations[0])[0])
+    results: list[SpatialResult] = []
+    for first, n_lanes in lane_chunks(len(excitations)):
+        idx = [min(first + k, len(excitations) - 1) for k in range(n_lanes)]  # padded lanes repeat the last run
+        exc = [np.ascontiguousarray(excitations[i], dtype=float) for i in idx]
+        starts = [static_state(train, contact, win_z, win_y, lay.x0, x_lead0, e, grid_x) for e in exc]
+        kexc = Excitation(lane_stack([e.ravel() for e in exc], N_EXCITATION), float(profile_x0), float(profile_dx))
+        records = spatial_kernel_inputs(train, contact, rails, structure, lay, numerics, (speed, x_lead0), kexc, starts)
+        fail = np.zeros(3, dtype=np.int64)
+        with slp_vectorize(n_lanes):  # the rail lanes of the rail helpers, as in the vertical driver
+            status = spatial_kernel((0,) * n_lanes, *records, fail)
+        if status != STATUS_OK:
+            raise_diverged(status, fail, numerics, labels[idx[int(fail[2])]])
+        for k in range(min(n_lanes, len(excitations) - first)):
+            results.append(
+                _lane_result(train, contact, lay, numerics, (speed, x_lead0), records[-1], k, labels[first + k])
+            )
+    return results
+
+
+def _lane_result(train, contact, lay, numerics, motion, outputs, k, label) -> SpatialResult:
+    """The :class:`SpatialResult` of lane ``k`` of the kernel's outputs (``motion`` = (speed [m/s], leading
+    wheelset at t = 0 [m]))."""
+    speed, x_lead0 = motion
+    dt = numerics.dt
     n_out, n_ws = lay.n_out, train.ws_dof.size
     t = (np.arange(n_out) * lay.dec + 0.5 * (lay.dec + 1)) * dt
     arm = train.bogie_arm[None, :]
-    zc, th = outputs.carbody[:, :, 0], outputs.carbody[:, :, 1]
-    yc, yaw = outputs.carbody_lateral[:, :, 0], outputs.carbody_lateral[:, :, 2]
-    forces = outputs.wheel_forces.reshape(n_out, n_ws * 2, 2)
+    zc, th = outputs.carbody[:, :, 0, k], outputs.carbody[:, :, 1, k]
+    yc, yaw = outputs.carbody_lateral[:, :, 0, k], outputs.carbody_lateral[:, :, 2, k]
+    forces = outputs.wheel_forces[..., k].reshape(n_out, n_ws * 2, 2)
     return SpatialResult(
         t,
         x_lead0 + speed * t,
         np.stack([zc, zc + arm * th, zc - arm * th], axis=2),
-        np.ascontiguousarray(outputs.bogie),
+        np.ascontiguousarray(outputs.bogie[..., k]),
         np.ascontiguousarray(forces[:, :, 0]),
-        np.ascontiguousarray(outputs.girder[:, :, 0]),
-        np.ascontiguousarray(outputs.girder[:, :, 1]),
-        np.ascontiguousarray(outputs.rail),
+        np.ascontiguousarray(outputs.girder[:, :, 0, k]),
+        np.ascontiguousarray(outputs.girder[:, :, 1, k]),
+        np.ascontiguousarray(outputs.rail[:, k]),
         train.static_load.copy(),
         train.wheel_offset.copy(),
         train.car_centre_offset.copy(),
@@ -171,7 +235,7 @@ def run_spatial(
         label,
         wheel_lateral_force=np.ascontiguousarray(forces[:, :, 1]),
         carbody_lat_acc=np.stack([yc, yc + arm * yaw, yc - arm * yaw], axis=2),
-        wheelset_shift=np.ascontiguousarray(outputs.wheelset_shift),
-        girder_modal_acc=np.ascontiguousarray(outputs.girder[:, :, 2:]),
+        wheelset_shift=np.ascontiguousarray(outputs.wheelset_shift[..., k]),
+        girder_modal_acc=np.ascontiguousarray(outputs.girder[:, :, 2:, k]),
         flange_clearance=contact.flange_clearance,
     )

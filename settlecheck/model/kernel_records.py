@@ -4,8 +4,9 @@ Every record is a :class:`typing.NamedTuple`: numba compiles field access by nam
 indexing, so the kernels read ``girders.modal_mass`` instead of ``girders[2]``. Records whose layout differs
 between the vertical and the spatial model are distinct types (:class:`VerticalVehicle`,
 :class:`SpatialVehicle`; the state and outputs likewise). Flat per-run arrays of the vertical kernel hold the lane
-index innermost (``a[i * L + l]``, docs/theory.md, 'Time integration'); those of the spatial kernel hold the
-two rails as two lanes. Units: SI (m, s, kg, N, rad).
+index innermost (``a[i * L + l]``, docs/theory.md, 'Time integration'); those of the spatial kernel likewise,
+with two rail lanes per run (``2 L`` rail lanes, lane ``2 l + s`` = rail s of run l; docs/kernels.md, 'Lanes').
+Units: SI (m, s, kg, N, rad).
 
 Built by :func:`settlecheck.model.coupled.kernel_inputs` and
 :func:`settlecheck.model.spatial_coupled.spatial_kernel_inputs`; read by :mod:`settlecheck._kernels`.
@@ -145,7 +146,8 @@ class Excitation(NamedTuple):
     Attributes
     ----------
     grid : ndarray (n_x * n_components,)
-        Values, the component (lane, or the spatial kernel's four components) innermost [m].
+        Values, the component (lane, or the spatial kernel's four components of every run lane: 4 l + c)
+        innermost [m].
     x0, dx : float
         First grid point and spacing [m].
     """
@@ -348,17 +350,18 @@ class VerticalState(NamedTuple):
 
 
 class SpatialState(NamedTuple):
-    """State of a spatial run, updated in place (rail and girder arrays with the two rails as lanes).
+    """State of ``L`` spatial runs, updated in place (flat, lanes innermost; the rail and girder arrays with two
+    rail lanes per run, lane 2 l + s = rail s of run l).
 
     Attributes
     ----------
-    x_veh, v_veh : ndarray (n_cars * 35,)
+    x_veh, v_veh : ndarray (n_cars * 35 * L,)
         Car displacements [m, rad] and velocities.
-    maxwell : ndarray (n_cars * n_mx,)
+    maxwell : ndarray (n_cars * n_mx * L,)
         Series-joint damper states [m].
     rail_z, rail_y : RailState
-        Vertical and lateral bending of both rails (2 lanes).
-    q, qd : ndarray (n_girders * n_modes * 2,)
+        Vertical and lateral bending of both rails (n_dof * 2 L,).
+    q, qd : ndarray (n_girders * n_modes * 2 L,)
         Girder modal coordinates [m] and velocities [m/s].
     """
 
@@ -397,24 +400,24 @@ class VerticalOutputs(NamedTuple):
 
 
 class SpatialOutputs(NamedTuple):
-    """Block-averaged output channels of a spatial run.
+    """Block-averaged output channels of ``L`` spatial runs (last axis: lanes).
 
     Attributes
     ----------
-    carbody : ndarray (n_out, n_cars, 2)
+    carbody : ndarray (n_out, n_cars, 2, L)
         Car-body bounce [m/s^2] and pitch [rad/s^2] accelerations.
-    carbody_lateral : ndarray (n_out, n_cars, 3)
+    carbody_lateral : ndarray (n_out, n_cars, 3, L)
         Car-body lateral [m/s^2], roll and yaw [rad/s^2] accelerations.
-    bogie : ndarray (n_out, n_cars, 2)
+    bogie : ndarray (n_out, n_cars, 2, L)
         Bogie bounce accelerations [m/s^2].
-    wheel_forces : ndarray (n_out, n_ws * 4)
+    wheel_forces : ndarray (n_out, n_ws * 4, L)
         Q_L, Y_L, Q_R, Y_R per wheelset [N].
-    girder : ndarray (n_out, n_girders, 2 + n_modes)
+    girder : ndarray (n_out, n_girders, 2 + n_modes, L)
         Mid-span displacement [m] and acceleration [m/s^2], then the modal accelerations [m/s^2 per unit mode
-        shape] (or (n_out, n_girders, 2) without them).
-    rail : ndarray (n_out,)
+        shape] (or (n_out, n_girders, 2, L) without them).
+    rail : ndarray (n_out, L)
         Vertical rail displacement under the leading wheel [m].
-    wheelset_shift : ndarray (n_out, n_ws)
+    wheelset_shift : ndarray (n_out, n_ws, L)
         Wheelset lateral shift relative to the track centre line [m].
     """
 
@@ -449,7 +452,7 @@ class NewmarkCoefficients(NamedTuple):
 
 
 class SpatialRails(NamedTuple):
-    """The two bending directions of the spatial model's rails (both rails equal, as two lanes).
+    """The two bending directions of the spatial model's rails (both rails equal, as two lanes per run).
 
     Attributes
     ----------

@@ -349,6 +349,14 @@ def _nonzero_index(b: np.ndarray) -> np.ndarray:
     return out
 
 
+def lane_stack(per_run: list[np.ndarray], width: int) -> np.ndarray:
+    """Flat kernel array of several runs, the lanes innermost: rows of ``width`` values per run, (n_rows, L,
+    width) raveled; ``per_run`` holds each run's flat array of n_rows * width values (any unit)."""
+    return np.ascontiguousarray(
+        np.stack([np.asarray(a, dtype=float).reshape(-1, width) for a in per_run], axis=1)
+    ).ravel()
+
+
 def spatial_kernel_inputs(
     train: SpatialTrain,
     contact: ContactArrays,
@@ -358,30 +366,34 @@ def spatial_kernel_inputs(
     numerics: Numerics,
     motion: tuple[float, float],
     excitation: kr.Excitation,
-    start: tuple[np.ndarray, np.ndarray, np.ndarray],
+    starts: list[tuple[np.ndarray, np.ndarray, np.ndarray]],
 ) -> tuple:
-    """The records of one call of the spatial kernel (:mod:`settlecheck.model.kernel_records`).
+    """The records of one call of the spatial kernel for ``L = len(starts)`` runs (lanes)
+    (:mod:`settlecheck.model.kernel_records`).
 
     Parameters
     ----------
     train, contact, rails, structure, lay, numerics
         The cars, the contact tables, the vertical and lateral rails, the girders (per rail), the window layout
-        and the numerics of the run.
+        and the numerics of the runs.
     motion : (float, float)
         Speed [m/s] and leading-wheelset position at t = 0 [m].
     excitation : Excitation
-        The four rail excitation components [m].
-    start : (ndarray, ndarray, ndarray)
-        Static start (:func:`static_state`): vertical and lateral rails (n_dof * 2,) [m, rad], cars
+        The four rail excitation components of every run [m] (:func:`lane_stack` of the (n_x, 4) grids).
+    starts : list of (ndarray, ndarray, ndarray)
+        Static start of every run (:func:`static_state`): vertical and lateral rails (n_dof * 2,) [m, rad], cars
         (n_cars * 35,) [m, rad].
 
     Returns
     -------
     tuple
         (SpatialVehicle, SpatialContact, SpatialRails, Girders, Excitation, Motion, SpatialState,
-        SpatialOutputs), the argument order of the kernel.
+        SpatialOutputs), the argument order of the kernel after its lanes tuple.
     """
-    uz, uy, xv = start
+    n_lanes = len(starts)
+    uz = lane_stack([st[0] for st in starts], 2)
+    uy = lane_stack([st[1] for st in starts], 2)
+    xv = lane_stack([st[2] for st in starts], 1)
     nz_row, nz_col = suspension_pattern(train.stiffness, train.damping)
     vehicle = kr.SpatialVehicle(
         mass=train.mass,
@@ -399,11 +411,11 @@ def spatial_kernel_inputs(
         static_load=train.static_load,
     )
     m = structure.modes
-    n_q = m.modal_mass.size * 2
+    n_q = m.modal_mass.size * 2 * n_lanes
     state = kr.SpatialState(
         x_veh=xv,
         v_veh=np.zeros(xv.size),
-        maxwell=np.zeros(train.maxwell_rate.size),
+        maxwell=np.zeros(train.maxwell_rate.size * n_lanes),
         rail_z=kr.RailState(uz, np.zeros(uz.size), np.zeros(uz.size)),
         rail_y=kr.RailState(uy, np.zeros(uy.size), np.zeros(uy.size)),
         q=np.zeros(n_q),
@@ -411,13 +423,13 @@ def spatial_kernel_inputs(
     )
     n_out, n_cars, n_ws, n_g = lay.n_out, train.n_cars, train.ws_dof.size, m.modal_mass.shape[0]
     outputs = kr.SpatialOutputs(
-        carbody=np.zeros((n_out, n_cars, 2)),
-        carbody_lateral=np.zeros((n_out, n_cars, 3)),
-        bogie=np.zeros((n_out, n_cars, 2)),
-        wheel_forces=np.zeros((n_out, n_ws * 4)),
-        girder=np.zeros((n_out, n_g, 2 + m.modal_mass.shape[1])),  # mid-span disp, acc; modal accelerations
-        rail=np.zeros(n_out),
-        wheelset_shift=np.zeros((n_out, n_ws)),
+        carbody=np.zeros((n_out, n_cars, 2, n_lanes)),
+        carbody_lateral=np.zeros((n_out, n_cars, 3, n_lanes)),
+        bogie=np.zeros((n_out, n_cars, 2, n_lanes)),
+        wheel_forces=np.zeros((n_out, n_ws * 4, n_lanes)),
+        girder=np.zeros((n_out, n_g, 2 + m.modal_mass.shape[1], n_lanes)),  # mid-span disp, acc; modal accelerations
+        rail=np.zeros((n_out, n_lanes)),
+        wheelset_shift=np.zeros((n_out, n_ws, n_lanes)),
     )
     kmotion = motion_record(numerics, lay, *motion)
     return vehicle, contact.kernel_record(), rails, girder_record(structure), excitation, kmotion, state, outputs
