@@ -9,8 +9,9 @@ step), ``seconds_per_lane_run_2epb=`` (8 lanes, default step), ``seconds_per_run
 layer on the deck, ``sleeper_on_deck_zhai2004``, with its pad alone off the bridge; timed interleaved with the
 one-layer run; the ratio printed is the median of the per-pair ratios), ``spatial_to_vertical_ratio=`` and
 ``seconds_per_run_spatial=`` (the same case on the spatial model, default step, with interleaved vertical runs),
-``spatial_lane_to_vertical_lane_ratio=`` and ``seconds_per_lane_run_spatial=`` (8 spatial lanes of one call against
-8 vertical lanes, calls interleaved, the median of the per-pair ratios; wall and CPU time printed);
+``spatial_lane_to_vertical_lane_ratio=`` and ``seconds_per_lane_run_spatial=`` (4 spatial lanes of one call against
+8 vertical lanes, each model's largest group, calls interleaved, the median of the per-pair ratios; wall and CPU
+time printed);
 then the command-line figures of :mod:`settlecheck.bench_cli` (``cli_validate_seconds=``, ``cli_simulate_seconds=``,
 ``report_fresh_seconds=``, ``report_cached_seconds=``).
 """
@@ -190,7 +191,8 @@ def run_benchmark(repeats: int = 3, echo=print) -> dict:
     echo(
         f"spatial model, {lanes['lanes']} lanes of one call, 2 elements/bay, dt = {default.dt:g} s: median "
         f"{lanes['spatial']:.3f} s per lane-run ({lanes['spatial_cpu']:.3f} s CPU) against {lanes['vertical']:.3f} "
-        f"s ({lanes['vertical_cpu']:.3f} s CPU) per vertical lane-run, interleaved over {repeats}: ratio "
+        f"s ({lanes['vertical_cpu']:.3f} s CPU) per vertical lane-run ({lanes['vertical_lanes']} lanes), interleaved "
+        f"over {repeats}: ratio "
         f"{lanes['ratio']:.2f} (CPU {lanes['ratio_cpu']:.2f}; medians of the per-pair ratios)"
     )
     echo(f"spatial_lane_to_vertical_lane_ratio={lanes['ratio']:.3f}")
@@ -271,19 +273,21 @@ def spatial_median_run(veh, profile, st, track, px0, speed, duration, num, repea
 
 
 def spatial_lane_median_run(veh, profile, st, track, px0, speed, duration, num, repeats):
-    """Seconds per lane-run of the benchmark case on the spatial model (:func:`_spatial_case`) as
-    the largest of :data:`~settlecheck.analysis.simulate.LANE_COUNTS` lanes of one kernel call (the excitation
-    scaled by 1 + 0.05 k in lane k), each call alternating with a call of as many vertical lanes of the same case.
+    """Seconds per lane-run of the benchmark case on the spatial model (:func:`_spatial_case`) as the largest
+    group of one spatial kernel call (:data:`~settlecheck.analysis.spatial_simulate.SPATIAL_LANE_COUNTS`, the
+    excitation scaled by 1 + 0.05 k in lane k), each call alternating with a call of the largest group of the
+    vertical kernel (:data:`~settlecheck.analysis.simulate.LANE_COUNTS`) on the same case: the lane run each
+    model's studies get.
     Returns a dict: the medians of the wall and the CPU seconds per lane-run of both models and the median of
     the per-pair ratios (spatial over vertical, wall and CPU)."""
     from settlecheck.analysis.context import PROFILE_DX
     from settlecheck.analysis.simulate import LANE_COUNTS, run_lanes
-    from settlecheck.analysis.spatial_simulate import run_spatial_lanes
+    from settlecheck.analysis.spatial_simulate import SPATIAL_LANE_COUNTS, run_spatial_lanes
 
-    n_lanes = LANE_COUNTS[-1]
+    n_lanes, n_vertical = SPATIAL_LANE_COUNTS[-1], LANE_COUNTS[-1]
     lead, exc = _spatial_case(profile, st, track, px0)
     excs = [exc * (1.0 + 0.05 * k) for k in range(n_lanes)]
-    profiles = [profile * (1.0 + 0.05 * k) for k in range(n_lanes)]
+    profiles = [profile * (1.0 + 0.05 * k) for k in range(n_vertical)]
 
     def spatial(d):
         return run_spatial_lanes(*lead, excs, speed, -100.0, d, num)
@@ -296,13 +300,14 @@ def spatial_lane_median_run(veh, profile, st, track, px0, speed, duration, num, 
     wall: dict = {"spatial": [], "vertical": []}
     cpu: dict = {"spatial": [], "vertical": []}
     for _ in range(repeats):  # interleaved: the load of a shared machine hits both alike
-        for name, fn in (("spatial", spatial), ("vertical", vertical)):
+        for name, fn, count in (("spatial", spatial, n_lanes), ("vertical", vertical, n_vertical)):
             t0, c0 = time.perf_counter(), time.process_time()
             fn(duration)
-            wall[name].append((time.perf_counter() - t0) / n_lanes)
-            cpu[name].append((time.process_time() - c0) / n_lanes)
+            wall[name].append((time.perf_counter() - t0) / count)
+            cpu[name].append((time.process_time() - c0) / count)
     return {
         "lanes": n_lanes,
+        "vertical_lanes": n_vertical,
         "spatial": statistics.median(wall["spatial"]),
         "vertical": statistics.median(wall["vertical"]),
         "spatial_cpu": statistics.median(cpu["spatial"]),

@@ -122,3 +122,14 @@ def test_excitations_of_other_grids_are_refused(case):
     exc = np.zeros((len(case["x"]), 4))
     with pytest.raises(ValueError, match="same grid"):
         run_spatial_lanes(*args, [exc, exc[:-1]], 80.0, -40.0, 0.1, Numerics())
+
+
+def test_spatial_lane_chunks_cover_every_run_once():
+    from settlecheck.analysis.simulate import lane_chunks
+    from settlecheck.analysis.spatial_simulate import SPATIAL_LANE_COUNTS
+
+    for n in range(1, 14):
+        chunks = lane_chunks(n, SPATIAL_LANE_COUNTS)
+        assert all(c in SPATIAL_LANE_COUNTS for _, c in chunks)
+        assert [first + k for first, c in chunks for k in range(c) if first + k < n] == list(range(n))
+        assert sum(c for _, c in chunks) - n < SPATIAL_LANE_COUNTS[-1]  # padding below one call

@@ -2,10 +2,9 @@
 (docs/spatial.md, section 'Coupled spatial model').
 
 The stages are the vertical kernel's (:mod:`settlecheck._kernels.rail`, :mod:`settlecheck._kernels.girder`,
-:mod:`settlecheck._kernels.vehicle`, :mod:`settlecheck._kernels.record`): the two rails are the two *lanes* of
-those stages (lane 0 = left rail, lane 1 = right rail), once for vertical bending (on the girders) and once for
-lateral bending (on laterally rigid supports), each with its own banded Newmark factor. One step from t_n to
-t_{n+1}:
+:mod:`settlecheck._kernels.vehicle`, :mod:`settlecheck._kernels.record`): the two rails are two *lanes* of
+those stages, once for vertical bending (on the girders) and once for lateral bending (on laterally rigid
+supports), each with its own banded Newmark factor. One step from t_n to t_{n+1}:
 
 1. both rail windows move by whole fastener bays with the train; the vertical rails of the entering bay rest on
    the girders, the lateral ones at rest on the ground;
@@ -15,13 +14,20 @@ t_{n+1}:
 4. girder motion under the seats of both rails and the pad loads (vertical); the lateral seats stand on rigid
    ground (laterally rigid girders, stated in docs/spatial.md);
 5. vertical and lateral Newmark steps of both rails without the wheel loads
-   (:func:`~settlecheck._kernels.rail.rail_free_step_2`);
+   (:func:`~settlecheck._kernels.rail.rail_free_step_2` for one run, else
+   :func:`~settlecheck._kernels.rail.rail_free_step` on the rail lanes);
 6. the wheel-rail forces (:func:`~settlecheck._kernels.contact_spatial.spatial_contact`), added to both rail
    steps; the Newmark updates;
 7. the girder modal accelerations from the pads of both rails
    (:func:`~settlecheck._kernels.girder.two_rail_girder_accelerations`); suspension, Maxwell and contact forces
    on the cars;
 8. block-averaged outputs.
+
+Lanes: one call advances ``L = len(lanes)`` runs that share the train, speed, line and numerics and differ only
+in their excitation (docs/kernels.md, 'Lanes'). Car, damper and contact arrays hold ``L`` lanes innermost; rail,
+seat and girder arrays ``2 L`` rail lanes (lane 2 l + s = rail s of run l; the stages run on ``lanes + lanes``);
+the excitation grid four components per run (4 l + c). Lanes never mix: lane l computes what a one-lane call
+with its excitation computes (to rounding).
 """
 
 from __future__ import annotations

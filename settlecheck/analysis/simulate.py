@@ -307,14 +307,14 @@ def check_window_margin(numerics: Numerics, track: TrackModel) -> None:
         )
 
 
-def lane_chunks(n: int) -> list[tuple[int, int]]:
-    """(first, lane count) of the kernel calls that run ``n`` runs: chunks of the largest lane count, the
-    rest in the smallest compiled count that holds it (padded)."""
-    big = LANE_COUNTS[-1]
+def lane_chunks(n: int, counts: tuple[int, ...] = LANE_COUNTS) -> list[tuple[int, int]]:
+    """(first, lane count) of the kernel calls that run ``n`` runs: chunks of the largest lane count of
+    ``counts`` (the compiled lane counts, ascending), the rest in the smallest that holds it (padded)."""
+    big = counts[-1]
     out = [(i, big) for i in range(0, n - n % big, big)]
     rest = n % big
     if rest:
-        out.append((n - rest, next(c for c in LANE_COUNTS if c >= rest)))
+        out.append((n - rest, next(c for c in counts if c >= rest)))
     return out
 
 

@@ -35,7 +35,13 @@ from settlecheck.model.spatial_coupled import (
     static_state,
 )
 
-__all__ = ["LateralTrack", "SpatialResult", "run_spatial", "run_spatial_lanes"]
+__all__ = ["SPATIAL_LANE_COUNTS", "LateralTrack", "SpatialResult", "run_spatial", "run_spatial_lanes"]
+
+SPATIAL_LANE_COUNTS = (1, 2, 4)
+"""Lane counts the spatial kernel is compiled for (a group is split and padded to them). Four lanes, not the
+vertical kernel's eight: a spatial run carries four rail lanes (two rails, two bending directions), and at eight
+runs the sixteen rail lanes of each rail array (190 kB per array) no longer stay in the cache; per lane-run the
+8-lane call took 1.6 times the 4-lane one (docs/performance.md, 'Spatial lanes')."""
 
 
 @dataclass(frozen=True)
@@ -190,7 +196,7 @@ def run_spatial_lanes(
     )
     grid_x = profile_x0 + profile_dx * np.arange(np.shape(excitations[0])[0])
     results: list[SpatialResult] = []
-    for first, n_lanes in lane_chunks(len(excitations)):
+    for first, n_lanes in lane_chunks(len(excitations), SPATIAL_LANE_COUNTS):
         idx = [min(first + k, len(excitations) - 1) for k in range(n_lanes)]  # padded lanes repeat the last run
         exc = [np.ascontiguousarray(excitations[i], dtype=float) for i in idx]
         starts = [static_state(train, contact, win_z, win_y, lay.x0, x_lead0, e, grid_x) for e in exc]
