@@ -41,7 +41,7 @@ SPATIAL_LANE_COUNTS = (1, 2, 4)
 """Lane counts the spatial kernel is compiled for (a group is split and padded to them). Four lanes, not the
 vertical kernel's eight: a spatial run carries four rail lanes (two rails, two bending directions), and at eight
 runs the sixteen rail lanes of each rail array (190 kB per array) no longer stay in the cache; per lane-run the
-8-lane call took 1.6 times the 4-lane one (docs/performance.md, 'Spatial lanes')."""
+8-lane call took 1.4-1.6 times the 4-lane one (docs/performance.md, 'Spatial lanes')."""
 
 
 @dataclass(frozen=True)
