@@ -133,3 +133,17 @@ def test_spatial_lane_chunks_cover_every_run_once():
         assert all(c in SPATIAL_LANE_COUNTS for _, c in chunks)
         assert [first + k for first, c in chunks for k in range(c) if first + k < n] == list(range(n))
         assert sum(c for _, c in chunks) - n < SPATIAL_LANE_COUNTS[-1]  # padding below one call
+
+
+def test_a_diverging_lane_names_its_own_case(case):
+    """A lane whose excitation is far outside the model's range (a 60 mm bump over 0.4 m under both rails) stops
+    the call with the error of that lane's case, not of the lane beside it."""
+    from settlecheck.errors import NumericalError
+
+    x = case["x"]
+    args = (case["train"], case["contact"], case["track"], case["lateral"], case["st"], x[0], DX)
+    smooth = np.zeros((len(x), 4))
+    bump = smooth.copy()
+    bump[:, :2] = -0.06 * ((x > 5.0) & (x < 5.4))[:, None]  # z positive down: a bump rises 60 mm
+    with pytest.raises(NumericalError, match=r"^rough: simulation diverged"):
+        run_spatial_lanes(*args, [smooth, bump, smooth], 300 / 3.6, -40.0, 0.8, Numerics(), ["a", "rough", "b"])
