@@ -122,6 +122,9 @@ def test_excitations_of_other_grids_are_refused(case):
     exc = np.zeros((len(case["x"]), 4))
     with pytest.raises(ValueError, match="same grid"):
         run_spatial_lanes(*args, [exc, exc[:-1]], 80.0, -40.0, 0.1, Numerics())
+    with pytest.raises(ValueError, match="one label per excitation"):
+        run_spatial_lanes(*args, [exc, exc], 80.0, -40.0, 0.1, Numerics(), ["only one"])
+    assert run_spatial_lanes(*args, [], 80.0, -40.0, 0.1, Numerics()) == []
 
 
 def test_spatial_lane_chunks_cover_every_run_once():

@@ -161,6 +161,8 @@ def run_spatial_lanes(
     NumericalError
         On divergence (naming the run's label) or an unstable configuration.
     """
+    if not excitations:
+        return []
     labels = list(labels) if labels is not None else [""] * len(excitations)
     if len(labels) != len(excitations):
         raise ValueError("one label per excitation")
