@@ -100,10 +100,14 @@ def test_each_spatial_lane_equals_the_single_run(case):
     speed, x0, dur = 300 / 3.6, -40.0, 1.2
     lanes = run_spatial_lanes(*args, exc, speed, x0, dur, Numerics(), [f"p{k}" for k in range(len(exc))])
     assert [r.label for r in lanes] == ["p0", "p1", "p2", "p3"]
+    pair = run_spatial_lanes(*args, [exc[3], exc[0]], speed, x0, dur, Numerics(), ["p3", "p0"])  # two lanes
     for k, e in enumerate(exc):
         single = run_spatial(*args, e, speed, x0, dur, Numerics(), "single")
         for c, err in _channel_errors(lanes[k], single):
             assert err <= 1e-12, (k, c, err)
+        if k in (0, 3):
+            for c, err in _channel_errors(pair[0 if k == 3 else 1], single):
+                assert err <= 1e-12, ("pair", k, c, err)
     # the lanes really differ: the rough lane's lateral forces are far above the smooth lane's
     y_smooth = np.abs(lanes[0].wheel_lateral_force - lanes[0].wheel_lateral_force[-1]).max()
     y_rough = np.abs(lanes[3].wheel_lateral_force - lanes[3].wheel_lateral_force[-1]).max()
