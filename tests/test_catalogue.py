@@ -150,11 +150,11 @@ def test_an_index_added_to_a_copy_of_the_catalogue_is_picked_up(tmp_path):
     assert crit[0].value(res, ZONE) == pytest.approx(0.3, rel=1e-6)
     assert crit[1].value(res, ZONE) == pytest.approx(0.1, rel=1e-3)
     # the monitoring screening vectorises it as soon as its entry names a screening form
-    assert not monitoring_dynamic._vectorised(crit[0])
+    assert not monitoring_dynamic.vectorised(crit[0])
     screened = dataclasses.replace(THROWAWAY, screening="carbody")
     reg2 = RuleRegistry.discover(catalogue.with_entry(screened))
     c2 = criteria_for_line(reg2, [dataclasses.replace(active, entry=screened)], CTX["girder_frequencies"])[0]
-    assert monitoring_dynamic._vectorised(c2)
+    assert monitoring_dynamic.vectorised(c2)
 
 
 def test_the_shipped_indices_evaluate_through_the_catalogue():

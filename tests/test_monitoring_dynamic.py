@@ -13,14 +13,17 @@ import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from settlecheck.analysis.superposition import CHANNELS
 from settlecheck.analysis.sweep import context_for
 from settlecheck.cli import main
 from settlecheck.monitoring import dynamic as dyn
+from settlecheck.monitoring import groups as grp
 from settlecheck.monitoring.lines import load_line
 from settlecheck.monitoring.run import run_monitoring
 from settlecheck.monitoring.screening import location_windows
@@ -120,6 +123,36 @@ def test_vectorised_screening_equals_the_superposed_result(setup_and_responses):
         fast = dyn.screen_values(c, ur, zone, S)[0]
         slow = [c.value(dyn.Superposed(ur.r0[0], ur.g, s), zone) for s in S]
         np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=c.id)
+
+
+def test_stored_group_holds_what_the_screening_reads_and_screens_identically(setup_and_responses, tmp_path):
+    """A group stores the car-body and wheel channels at the zone samples and the girder accelerations in full
+    (float32, as the former store of every channel): the screened values are bit for bit those of the full
+    store, in a fraction of its size; every sample not stored is NaN and another zone is refused."""
+    _line, setup, ctx, _k, t, name, ur = setup_and_responses
+    zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+    crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(350 / 3.6, "ballastless")]
+    plan = grp.storage_plan(crit)
+    assert plan == {"carbody_acc": "zone", "girder_acc": "full", "wheel_force": "zone"}
+    path = tmp_path / "group.npz"
+    grp.save(grp.compact(ur, zone, plan), path)
+    stored = grp.load(path)
+
+    def f32(res):
+        return replace(res, **{c: getattr(res, c).astype(np.float32).astype(float) for c in CHANNELS})
+
+    full = dyn.UnitResponses(ur.smooth, [f32(r) for r in ur.r0], [f32(g) for g in ur.g])
+    S = np.random.default_rng(3).uniform(-0.005, 0.03, (40, setup.n_window_supports[t]))
+    for c in crit:
+        np.testing.assert_array_equal(dyn.screen_values(c, stored, zone, S), dyn.screen_values(c, full, zone, S))
+    full_bytes = sum(getattr(r, c).astype(np.float32).nbytes for r in (*ur.r0, *ur.g, ur.smooth) for c in CHANNELS)
+    assert path.stat().st_size < 0.3 * full_bytes, (path.stat().st_size, full_bytes)
+    assert np.isnan(stored.g[0].rail_disp).all() and np.isnan(stored.r0[0].wheel_force).any()
+    with pytest.raises(ValueError, match="zone"):
+        dyn.screen_values(crit[0], stored, (zone[0] + 1.0, zone[1]), S)
+    # an index screened on a superposed result (a plugin's) needs every channel of the whole run
+    plugin = replace(crit[0], index_fn=lambda res, z, rule, c: 0.0)
+    assert grp.storage_plan([*crit, plugin]) == {c: "full" for c in CHANNELS}
 
 
 def test_screening_error_against_full_runs(setup_and_responses, trimmed):

@@ -34,15 +34,12 @@ The dynamic part of a line file is a set of project-file tables beside ``[line]`
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from settlecheck.analysis import indices as ix
-from settlecheck.analysis.cache import ResultCache
 from settlecheck.analysis.cases import evaluation_zone, numerics_of, structure_of, track_of
 from settlecheck.analysis.context import PROFILE_DX, LineContext, StudyContext
 from settlecheck.analysis.simulate import SimulationResult, run_lanes
@@ -303,15 +300,22 @@ class UnitResponses:
         One per realization (``[smooth]`` on a smooth track).
     g : list of SimulationResult
         Per window support: channels per 1 m of its settlement [channel unit / m].
+    zone : tuple of float or None
+        The zone [m] whose samples a stored group holds (:mod:`~settlecheck.monitoring.groups`); None: full runs.
+    plan : dict or None
+        The storage plan of a stored group (channel -> "zone" or "full"; channels not in it are NaN); None: full.
     """
 
     smooth: SimulationResult
     r0: list
     g: list
+    zone: tuple[float, float] | None = None
+    plan: dict | None = None
 
 
-def group_inputs(setup: DynamicSetup, type_name: str, train: str, speed: float) -> dict:
-    """Everything a group's unit responses depend on (cache key)."""
+def group_inputs(setup: DynamicSetup, type_name: str, train: str, speed: float, zone=None, plan=None) -> dict:
+    """Everything a group's unit responses depend on (cache key); ``zone`` [m] and ``plan``: what a stored group
+    holds (:mod:`~settlecheck.monitoring.groups`)."""
     rp = setup.rp
     ln = next(x for x in rp.lines if x.spec.name == type_name)
     t = rp.train(train)
@@ -326,6 +330,8 @@ def group_inputs(setup: DynamicSetup, type_name: str, train: str, speed: float) 
         "spectrum": to_dict(rp.spectrum) if rp.spectrum else None,
         "track": to_dict(rp.project.track),
         "analysis": to_dict(rp.project.analysis),
+        "stored_zone": None if zone is None else [float(v) for v in zone],
+        "stored_plan": plan,
     }
 
 
@@ -350,67 +356,6 @@ def compute_unit_responses(rp: ResolvedProject, type_name: str, train: str, spee
     ]
     r0 = runs[1 + n_sup :] or [smooth]
     return UnitResponses(smooth, r0, g)
-
-
-_POS = ("t", "x_lead", "static_load", "wheel_offset", "car_centre_offset")
-
-
-def _save(ur: UnitResponses, path: Path) -> None:
-    """Store ``ur`` as npz (channels in float32: relative rounding 6e-8, far below the screening error), atomically."""
-    arrays = {k: getattr(ur.smooth, k) for k in _POS}
-    arrays["speed"] = np.array(ur.smooth.speed)
-    for name, runs in (("s", [ur.smooth]), ("r", ur.r0), ("g", ur.g)):
-        for i, res in enumerate(runs):
-            for c in CHANNELS:
-                arrays[f"{name}{i}_{c}"] = getattr(res, c).astype(np.float32)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.npz")
-    os.close(fd)
-    try:
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _load(path: Path) -> UnitResponses:
-    with np.load(path) as z:
-        d = {k: z[k] for k in z.files}
-    pos = {k: d[k] for k in _POS}
-
-    def runs(name):
-        n = sum(1 for k in d if k.startswith(name) and k.endswith("_" + CHANNELS[0]))
-        return [
-            SimulationResult(**pos, **{c: d[f"{name}{i}_{c}"].astype(float) for c in CHANNELS}, speed=float(d["speed"]))
-            for i in range(n)
-        ]
-
-    smooth = runs("s")[0]
-    return UnitResponses(smooth, runs("r"), runs("g"))
-
-
-def unit_response_task(rp: ResolvedProject, type_name: str, train: str, speed: float, path: str) -> dict:
-    """Worker function: compute a group's unit responses, store them at ``path`` (npz); returns a small JSON
-    record (what the result cache keeps). With Dask on several machines ``path`` must be on a shared filesystem."""
-    _save(compute_unit_responses(rp, type_name, train, speed), Path(path))
-    return {"npz": Path(path).name, "type": type_name, "train": train, "speed": speed}
-
-
-def npz_path(cache: ResultCache, scratch: Path, key: str) -> Path:
-    """Where the unit responses of ``key`` are stored: beside the cache entries, or in ``scratch`` without a cache."""
-    base = cache.dir if cache.dir is not None else scratch
-    return Path(base) / "monitor" / key[:2] / f"{key}.npz"
-
-
-def load_unit_responses(setup: DynamicSetup, type_name: str, train: str, speed: float, path: Path) -> UnitResponses:
-    """The stored unit responses at ``path``, recomputed (and stored) if missing or unreadable."""
-    try:
-        return _load(path)
-    except (OSError, ValueError, KeyError):
-        ur = compute_unit_responses(setup.rp, type_name, train, speed)
-        _save(ur, path)
-        return ur
 
 
 # --- screening by superposition -----------------------------------------------------------------------------------
@@ -439,7 +384,7 @@ def _entries(c: Criterion, res, zone, base: bool) -> tuple[np.ndarray, str]:
     return rate[wheel_mask], "unloading"
 
 
-def _vectorised(c: Criterion) -> bool:
+def vectorised(c: Criterion) -> bool:
     """Whether ``c`` is screened in vectorised form: a built-in index with a screening form in its catalogue entry
     (:attr:`settlecheck.analysis.catalogue.IndexEntry.screening`: max over the zone of an affine function of a
     linear channel); any other index (Sperling, plugins) is evaluated per location on a superposed result
@@ -489,9 +434,11 @@ def screen_values(c: Criterion, ur: UnitResponses, zone, settlements: np.ndarray
     -------
     ndarray, shape (n_realizations, m)
     """
+    if ur.zone is not None and tuple(zone) != tuple(ur.zone):
+        raise ValueError(f"unit responses stored for the zone {ur.zone} m, asked for {tuple(zone)} m")
     S = np.atleast_2d(np.asarray(settlements, dtype=float))
     out = np.empty((len(ur.r0), len(S)))
-    if not _vectorised(c):
+    if not vectorised(c):
         for i, r0 in enumerate(ur.r0):
             out[i] = [c.value(Superposed(r0, ur.g, s), zone) for s in S]
         return out

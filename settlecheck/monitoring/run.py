@@ -40,6 +40,7 @@ from settlecheck.config._schema import from_dict
 from settlecheck.config.textfile import read_user_toml
 from settlecheck.errors import InputError
 from settlecheck.monitoring import dynamic as dyn
+from settlecheck.monitoring import groups as grp
 from settlecheck.monitoring.assessment import Assessment, DynamicContext, assess
 from settlecheck.monitoring.lines import MonitoredLine, k_chainage, load_line
 from settlecheck.monitoring.screening import LineScreening, location_windows, screen_line
@@ -461,15 +462,26 @@ def monitor_spec_of(line: MonitoredLine) -> dyn.MonitorSpec:
 
 
 class _Groups:
-    """Unit responses of (window type, train, speed) groups: computed through the task runner and cached."""
+    """Unit responses of (window type, train, speed) groups: computed through the task runner and cached, each
+    stored with what the screening of its zone reads (:mod:`~settlecheck.monitoring.groups`)."""
 
-    def __init__(self, setup, cache, scratch, jobs, scheduler, progress, stats):
+    def __init__(self, setup, cache, scratch, jobs, scheduler, progress, stats, ctx):
         self.setup, self.cache, self.scratch = setup, cache, scratch
         self.jobs, self.scheduler, self.progress, self.stats = jobs, scheduler, progress, stats
+        self.ctx = ctx
         self.known: set[str] = set()
 
+    def stored(self, t: int, speed: float) -> tuple[tuple[float, float], dict]:
+        """Zone [m] and storage plan of window type ``t`` at ``speed`` [m/s]."""
+        name = self.setup.type_names[t]
+        track_type = self.setup.rp.project.track.track_type
+        crit = [c for c in dyn.criteria_of(self.setup, self.ctx, name) if c.applies(speed, track_type)]
+        zone = dyn.location_zone(self.ctx.lines[name], self.setup.pier_position[t])
+        return zone, grp.storage_plan(crit)
+
     def key(self, t: int, train: str, speed: float) -> str:
-        return task_key(dyn.group_inputs(self.setup, self.setup.type_names[t], train, speed))
+        zone, plan = self.stored(t, speed)
+        return task_key(dyn.group_inputs(self.setup, self.setup.type_names[t], train, speed, zone, plan))
 
     def ensure(self, wanted: list[tuple[int, str, float]]) -> None:
         """Compute the groups of ``wanted`` that are not in the cache (in parallel)."""
@@ -480,7 +492,7 @@ class _Groups:
                 continue
             seen.add(key)
             self.stats["groups"] = self.stats.get("groups", 0) + 1
-            path = dyn.npz_path(self.cache, self.scratch, key)
+            path = grp.npz_path(self.cache, self.scratch, key)
             if self.cache.get(key) is not None and path.exists():
                 self.stats["groups_from_cache"] = self.stats.get("groups_from_cache", 0) + 1
                 self.known.add(key)
@@ -488,9 +500,9 @@ class _Groups:
             self.known.add(key)
             label = f"unit responses {self.setup.type_names[t]} {train} {to_kmh(speed):.0f} km/h"
             name = self.setup.type_names[t]
-            tasks.setdefault(
-                key, Task(key, label, dyn.unit_response_task, (self.setup.rp, name, train, speed, str(path)))
-            )
+            zone, plan = self.stored(t, speed)
+            args = (self.setup.rp, name, train, speed, str(path), zone, plan)
+            tasks.setdefault(key, Task(key, label, grp.unit_response_task, args))
         if tasks:
             run_tasks(
                 list(tasks.values()),
@@ -503,8 +515,9 @@ class _Groups:
 
     def get(self, t: int, train: str, speed: float) -> dyn.UnitResponses:
         key = self.key(t, train, speed)
-        path = dyn.npz_path(self.cache, self.scratch, key)
-        return dyn.load_unit_responses(self.setup, self.setup.type_names[t], train, speed, path)
+        path = grp.npz_path(self.cache, self.scratch, key)
+        zone, plan = self.stored(t, speed)
+        return grp.load_unit_responses(self.setup.rp, self.setup.type_names[t], train, speed, path, zone, plan)
 
 
 class _NoReadCache:
@@ -751,7 +764,7 @@ def run_monitoring(
             stack.callback(shutil.rmtree, scratch, ignore_errors=True)
             if address is not None or (scheduler is None and c.scheduler is not None):
                 scheduler = stack.enter_context(scheduler_session(setup.rp, address))
-            groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats)
+            groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats, ctx)
             t0 = time.perf_counter()
             dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
             t_screen = time.perf_counter() - t0
