@@ -206,7 +206,7 @@ def test_cli_monitor_gate_junit_results_and_resume(trimmed, tmp_path):
     assert r2.exit_code in (0, 1), r2.output
     res2 = json.loads((out / "results.json").read_text())
     assert res2["gate_survey"] == "S1"
-    assert res2["execution"]["groups"] == res2["execution"]["groups_from_cache"] == 6
+    assert res2["execution"]["groups"] == res2["execution"]["groups_from_cache"] >= 6
 
 
 def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):
@@ -253,11 +253,39 @@ def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):
     assert adj.dynamic_before > adj.dynamic_after
     actions = {x.kind for x in a.actions[spot.label]}
     assert {"re-survey", "track-geometry check", "fastener adjustment", "structural measure"} <= actions
-    # the window check ran on the governing location, one span wider, on the smooth track
-    w = res.window_check
-    assert w is not None and (w.spans, w.wider) == (2, 3) and set(w.narrow) == set(w.wide) and w.narrow
-    assert w.pier in {"P002", SETTLED, "P004", "P005"} and all(v > 0 for v in w.wide.values())
-    assert res.to_json()["window_check"]["converged"] == (max(w.differences.values()) <= 0.01)
+    # the hot spot's window was chosen by the convergence check, and its supports were screened on it
+    # (on this line the 3-car train's response behind the 24 mm settlement keeps changing with the spans before
+    # the zone: the check at P004 is not converged at the cap of 4 spans, and says so)
+    w = res.window_choice_of(spot.supports)
+    assert w is not None and w.pier in {"P002", SETTLED, "P004"} and w.steps
+    assert w.converged or w.spans == res.monitor.window_max_spans
+    assert all(int(res.window_spans[k]) == w.spans for k in spot.supports)
+    assert all(int(res.window_spans[k]) == 2 for k in range(N_SPANS + 1) if k not in spot.supports)
+    hs = res.to_json()["hot_spots"][0]
+    assert hs["window_spans"] == w.spans and hs["window_check"]["converged"] is w.converged
+
+
+def test_window_chosen_by_a_convergence_check(trimmed):
+    """P003 (24 mm): its 2-span window against 3 spans differs by 9 % in the wheel unloading rate (on the 2-span
+    window the train runs onto the bridge one span before the zone), so the window is widened to 3 spans, which
+    agree with 4 (on this short line both are the whole line). P002's 2-span window already starts at the abutment
+    and one span more ahead changes nothing within 1 %: it stays at 2. At a cap of 3 spans P003's check is not
+    converged and says so, naming the pier and the index."""
+    from settlecheck.monitoring.window_check import SmoothRuns, choose_window
+
+    line = load_line(trimmed)
+    s = load_surveys(trimmed.parent / "surveys.csv", line).right[-1]
+    runs = SmoothRuns(line)
+    k = line.index(SETTLED)
+    wide = choose_window(runs, "P002-P004", (2, 3, 4), k, "CRH380A", 350 / 3.6, s, "right", 2, 4)
+    assert wide.spans == 3 and wide.converged and len(wide.steps) == 2
+    assert wide.steps[0].worst[1] > 0.05 and wide.steps[1].worst[1] <= 0.01
+    stay = choose_window(runs, "P002", (2,), line.index("P002"), "CRH380A", 350 / 3.6, s, "right", 2, 4)
+    assert stay.spans == 2 and stay.converged and len(stay.steps) == 1
+    capped = choose_window(runs, "P003", (3,), k, "CRH380A", 350 / 3.6, s, "right", 2, 3)
+    assert capped.converged is False and capped.spans == 3
+    assert "NOT CONVERGED" in capped.text() and SETTLED in capped.text() and capped.difference[0] in capped.text()
+    assert capped.to_json()["converged"] is False and capped.to_json()["window_spans"] == 3
 
 
 def test_cli_monitor_bad_input_exits_2(trimmed, tmp_path):

@@ -71,6 +71,13 @@ class MonitorSpec:
     window_spans: int = spec(
         "window_spans", ge=1, le=6, default=DEFAULT_WINDOW_SPANS, doc="girders on each side of a pier in its window"
     )
+    window_max_spans: int = spec(
+        "window_max_spans",
+        ge=1,
+        le=6,
+        default=4,
+        doc="widest window the convergence check of the window truncation may choose (at least window_spans)",
+    )
     verify_margin: float = spec(
         "verify_margin", gt=0, le=1, default=0.8, doc="screened utilisation from which a location is verified"
     )
@@ -139,11 +146,13 @@ class DynamicSetup:
         return self.window_first[k] + np.arange(self.n_window_supports[t])
 
 
-def _input_sha(line: MonitoredLine) -> str:
-    """sha256 over the line file and its pier table (the inputs of the dynamic setup)."""
+def _input_sha(line: MonitoredLine, windows) -> str:
+    """sha256 over the line file, its pier table and the window types (the inputs of the dynamic setup: setups of
+    one line with other windows get contexts of their own)."""
     h = hashlib.sha256()
     for f in dict.fromkeys(x for x in (line.line_file, line.file) if x):
         h.update(Path(f).read_bytes())
+    h.update(repr(windows.types).encode())
     return h.hexdigest()
 
 
@@ -193,7 +202,14 @@ def load_dynamic(line: MonitoredLine, windows) -> DynamicSetup | None:
     unknown = set(data) - set(LINE_KEYS)
     assert not unknown, unknown  # load_line refused them
     proj = from_dict(Project, project, file)
-    rp = resolve(proj, file, Path(file).parent, _input_sha(line))
+    rp = resolve(proj, file, Path(file).parent, _input_sha(line, windows))
+    if monitor.window_max_spans < monitor.window_spans:
+        raise InputError(
+            file,
+            "monitor.window_max_spans",
+            f"value {monitor.window_max_spans} is below monitor.window_spans = {monitor.window_spans}; allowed: "
+            f"{monitor.window_spans}..6",
+        )
     if monitor.restriction_min > min(min(t.spec.speed_list) for t in rp.trains) + 1e-9:
         raise InputError(
             file,

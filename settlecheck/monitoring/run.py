@@ -46,7 +46,7 @@ from settlecheck.monitoring.lines import MonitoredLine, k_chainage, load_line
 from settlecheck.monitoring.screening import LineScreening, location_windows, screen_line
 from settlecheck.monitoring.static import static_rules
 from settlecheck.monitoring.surveys import SurveyTable, load_surveys
-from settlecheck.monitoring.window_check import WindowCheck, check_window
+from settlecheck.monitoring.window_check import SmoothRuns, WindowChoice, choose_window
 from settlecheck.rules.evaluate import STATUS_FAIL, STATUS_PASS
 from settlecheck.units import to_kmh
 
@@ -182,7 +182,8 @@ class MonitoringResult:
     assessment: Assessment | None = None
     monitor: dyn.MonitorSpec = field(default_factory=dyn.MonitorSpec)
     rules: dict = field(default_factory=dict)
-    window_check: WindowCheck | None = None
+    window_choices: tuple[WindowChoice, ...] = ()
+    window_spans: np.ndarray | None = None
 
     @property
     def dynamic_utilisation(self) -> np.ndarray | None:
@@ -253,8 +254,9 @@ class MonitoringResult:
                     "static_utilisation": round(v.static_utilisation, 6),
                     "dynamic_utilisation": None if v.dynamic_utilisation is None else round(v.dynamic_utilisation, 6),
                     "failures": list(v.failures),
+                    "window_spans": None if self.window_spans is None else int(self.window_spans[k]),
                 }
-                for v in self.verdicts
+                for k, v in enumerate(self.verdicts)
             ],
             "execution": self.execution,
             **self.assessment_json(),
@@ -320,21 +322,42 @@ class MonitoringResult:
         return out
 
     def _window_caveat(self) -> str:
-        n = self.static.window_spans
+        n = self.monitor.window_spans
         text = (
-            f"Window truncation: {n} spans each side of a pier; settlements and girder dynamics outside the window "
-            "are not modelled; trains run in increasing chainage only. "
+            f"Window truncation: {n} spans each side of a pier, widened where the convergence check asks for it "
+            f"(up to {self.monitor.window_max_spans}); settlements and girder dynamics outside the window are not "
+            "modelled; trains run in increasing chainage only. "
         )
-        w = self.window_check
-        if w is None:
-            return text + "No window check (the window is the widest allowed)."
-        rule, diff = w.worst
-        verdict = "within" if w.converged else "NOT within"
-        return text + (
-            f"Window check at {w.pier} ({w.train} {to_kmh(w.speed):.0f} km/h, {w.rail} rail, smooth track): {n} "
-            f"against {w.wider} spans differ by at most {100 * diff:.2f} % ({rule}), {verdict} the 1 % tolerance"
-            + ("." if w.converged else "; widen [monitor] window_spans.")
-        )
+        if not self.window_choices:
+            return text + "No window check was made."
+        bad = [c for c in self.window_choices if c.converged is False]
+        wide = [c for c in self.window_choices if c.spans > n]
+        out = text + f"{len(self.window_choices)} window check(s), {len(wide)} widened"
+        if bad:
+            names = ", ".join(f"{c.pier} ({c.difference[0]}, {100 * c.difference[1]:.2f} %)" for c in bad)
+            return out + f"; NOT CONVERGED at the cap: {names}."
+        return out + ", every check converged within 1 %."
+
+    def window_choice_of(self, supports) -> WindowChoice | None:
+        """The window check that set the window of any of ``supports`` (None: not checked)."""
+        return next((c for c in self.window_choices if set(c.supports) & set(supports)), None)
+
+    def _spot_window(self, spot) -> dict:
+        """Window used for a hot spot's supports and the check behind it (results.json)."""
+        if self.window_spans is None:
+            return {}
+        c = self.window_choice_of(spot.supports)
+        return {
+            "window_spans": int(max(self.window_spans[k] for k in spot.supports)),
+            "window_check": None
+            if c is None
+            else {
+                "pier": c.pier,
+                "converged": c.converged,
+                "worst_rule": None if c.difference is None else c.difference[0],
+                "relative_difference": None if c.difference is None else c.difference[1],
+            },
+        }
 
     def assessment_json(self) -> dict:
         """The asset engineer's part of results.json: modes, classes, hot spots, adjustment, actions, caveats."""
@@ -351,7 +374,7 @@ class MonitoringResult:
             "ruleset_sha256": self.rules.get("ruleset_sha256", {}),
             "dynamic_parts": self.dynamic_parts(),
             "caveats": self.caveats(),
-            "window_check": None if self.window_check is None else self.window_check.to_json(),
+            "window_checks": [c.to_json() for c in self.window_choices],
             "sign_off": vars(self.line.signoff).copy(),
         }
         if a is None:
@@ -381,6 +404,7 @@ class MonitoringResult:
                     "utilisation": round(s.utilisation, 6),
                     "modes": [x.mode.kind + " " + x.mode.label for x in s.states],
                     "actions": [{"kind": x.kind, "text": x.text} for x in a.actions[s.label]],
+                    **self._spot_window(s),
                 }
                 for s in a.spots
             ],
@@ -470,6 +494,10 @@ class _Groups:
         self.jobs, self.scheduler, self.progress, self.stats = jobs, scheduler, progress, stats
         self.ctx = ctx
         self.known: set[str] = set()
+
+    def rebind(self, setup, ctx) -> None:
+        """Serve the groups of another setup of the same line (wider windows); known groups stay known."""
+        self.setup, self.ctx = setup, ctx
 
     def stored(self, t: int, speed: float) -> tuple[tuple[float, float], dict]:
         """Zone [m] and storage plan of window type ``t`` at ``speed`` [m/s]."""
@@ -745,7 +773,8 @@ def run_monitoring(
     limits: dict = {}
     verification: tuple = ()
     restrictions: tuple = ()
-    window = None
+    choices: tuple = ()
+    spans = None
     t_screen = 0.0
     if setup is not None:
         irr = setup.rp.project.track.irregularity
@@ -764,22 +793,43 @@ def run_monitoring(
             stack.callback(shutil.rmtree, scratch, ignore_errors=True)
             if address is not None or (scheduler is None and c.scheduler is not None):
                 scheduler = stack.enter_context(scheduler_session(setup.rp, address))
+            spans = np.full(line.n_supports, mon.window_spans)
+            runs = SmoothRuns(line)
+            chosen: dict[str, WindowChoice] = {}
             groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats, ctx)
-            t0 = time.perf_counter()
-            dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
-            t_screen = time.perf_counter() - t0
-            if mon.verify:
-                verification = _verify(
-                    setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats,
-                    mon.verify_margin, mon.verify_worst,
+            while True:  # the windows only widen, up to [monitor] window_max_spans: the loop ends
+                t0 = time.perf_counter()
+                dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
+                t_screen += time.perf_counter() - t0
+                if mon.verify:
+                    verification = _verify(
+                        setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats,
+                        mon.verify_margin, mon.verify_worst,
+                    )  # fmt: skip
+                restrictions = _restrictions(
+                    setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler,
+                    progress, stats,
                 )  # fmt: skip
-            restrictions = _restrictions(
-                setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler,
-                progress, stats,
-            )  # fmt: skip
-            window = _window_check(line, setup, surveys, j, dyn_values)
-            dctx = DynamicContext(setup, ctx, cache, jobs, scheduler, progress, stats)
-            assessment = _assess(line, surveys, static, j, sets, overrides, mon, dyn_values, restrictions, dctx)
+                dctx = DynamicContext(setup, ctx, cache, jobs, scheduler, progress, stats)
+                assessment = _assess(line, surveys, static, j, sets, overrides, mon, dyn_values, restrictions, dctx)
+                # per scope the check that asked for the widest window so far (a later pass may check another
+                # support of a hot spot, whose window is already wider)
+                for ch in _window_choices(line, setup, surveys, j, dyn_values, assessment.spots, runs):
+                    if ch.scope not in chosen or ch.spans > chosen[ch.scope].spans:
+                        chosen[ch.scope] = ch
+                choices = tuple(chosen.values())
+                wider = spans.copy()
+                for ch in choices:
+                    idx = list(ch.supports)
+                    wider[idx] = np.maximum(wider[idx], ch.spans)
+                if np.array_equal(wider, spans):
+                    break
+                spans = wider
+                stats["window_passes"] = stats.get("window_passes", 1) + 1
+                setup = dyn.load_dynamic(line, location_windows(line, spans))
+                ctx = context_for(setup.rp)
+                WORKER_CONTEXTS.put(ctx)
+                groups.rebind(setup, ctx)
     else:
         assessment = _assess(line, surveys, static, j, sets, overrides, mon, dyn_values, restrictions, None)
     verdicts = _verdicts(line, static, j, dyn_values)
@@ -790,30 +840,53 @@ def run_monitoring(
         "from_cache": stats.get("from_cache", 0),
         "groups": stats.get("groups", 0),
         "groups_from_cache": stats.get("groups_from_cache", 0),
+        "window_passes": stats.get("window_passes", 1 if setup is not None else 0),
     }
     return MonitoringResult(
         line, surveys, static, j, tuple(dyn_values), limits, verification, restrictions, verdicts, inputs, seeds,
-        execution, assessment, mon, _rule_records(line, sets, overrides, setup), window,
+        execution, assessment, mon, _rule_records(line, sets, overrides, setup), choices, spans,
     )  # fmt: skip
 
 
-def _window_check(line, setup, surveys, j, dyn_values) -> WindowCheck | None:
-    """The window truncation check on the gate survey's location of largest screened dynamic utilisation, with
-    its governing train, speed and rail (:mod:`~settlecheck.monitoring.window_check`)."""
+def _settlement_part(dyn_values: list[RuleValues], j: int, ks) -> tuple[float, int, RuleValues] | None:
+    """Among supports ``ks``: the largest part of a dynamic utilisation due to the settlement at survey ``j`` (the
+    utilisation minus that of the irregularity alone), its support and its (train, speed) [-]."""
     best = None
     for d in dyn_values:
-        u = d.max_utilisation()
-        if u is None:
+        for rid, u in d.utilisation.items():
+            base = d.baseline.get(rid)
+            for k in ks:
+                if not np.isfinite(u[j, k]):
+                    continue
+                part = float(u[j, k] - (base[k] if base is not None and np.isfinite(base[k]) else 0.0))
+                if best is None or part > best[0]:
+                    best = (part, int(k), d)
+    return best
+
+
+def _window_choices(line, setup, surveys, j, dyn_values, spots, runs: SmoothRuns) -> tuple[WindowChoice, ...]:
+    """The window of every hot spot, and of the line's location of largest dynamic utilisation when it is in no
+    hot spot, chosen by the convergence check (:mod:`~settlecheck.monitoring.window_check`) at the support with the
+    largest settlement part of its dynamic utilisation, with its governing train, speed and rail."""
+    scopes = [(s.label, tuple(s.supports)) for s in spots]
+    u = [d.max_utilisation() for d in dyn_values if d.utilisation]
+    if u:
+        k_max = int(np.nanargmax(np.nanmax(np.stack(u), axis=0)[j]))
+        if not any(k_max in ks for _, ks in scopes):
+            scopes.append(("line", (k_max,)))
+    mon = setup.monitor
+    out = []
+    for label, ks in scopes:
+        best = _settlement_part(dyn_values, j, ks)
+        if best is None:
             continue
-        k = int(np.nanargmax(u[j]))
-        if best is None or u[j, k] > best[0]:
-            best = (float(u[j, k]), k, d)
-    if best is None:
-        return None
-    _u, k, d = best
-    rail = ("left", "right")[int(d.rail[j, k])]
-    table = surveys.left if rail == "left" else surveys.right
-    return check_window(line, setup, k, d.train, d.speed, table[j], rail)
+        _part, k, d = best
+        rail = ("left", "right")[int(d.rail[j, k])]
+        table = surveys.left if rail == "left" else surveys.right
+        out.append(
+            choose_window(runs, label, ks, k, d.train, d.speed, table[j], rail, mon.window_spans, mon.window_max_spans)
+        )
+    return tuple(out)
 
 
 def _dynamic_failures(dyn_values: list[RuleValues], j: int) -> dict[int, list[str]]:

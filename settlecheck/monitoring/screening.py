@@ -62,9 +62,10 @@ class LocationWindows:
     type_index: np.ndarray
 
 
-def location_windows(line: MonitoredLine, spans: int = DEFAULT_WINDOW_SPANS) -> LocationWindows:
-    """Windows of ``spans`` girders each side of every support, grouped by type."""
-    wins = tuple(window(line, k, spans) for k in range(line.n_supports))
+def location_windows(line: MonitoredLine, spans=DEFAULT_WINDOW_SPANS) -> LocationWindows:
+    """Windows of ``spans`` girders each side of every support (one number, or one per support), grouped by type."""
+    per = np.broadcast_to(np.asarray(spans, dtype=int), (line.n_supports,))
+    wins = tuple(window(line, k, int(per[k])) for k in range(line.n_supports))
     keys: dict = {}
     idx = np.array([keys.setdefault(window_type(line, w), len(keys)) for w in wins], dtype=int)
     return LocationWindows(wins, tuple(keys), idx)
