@@ -201,12 +201,17 @@ def test_cli_monitor_gate_junit_results_and_resume(trimmed, tmp_path):
     html = (out / "monitor.html").read_text()
     assert "SYNTHETIC DATA" in html and "Worst locations" in html and "Speed restrictions" in html
     assert "Hot spots and actions" in html and "Caveats" in html and 'id="signature-block"' in html
+    assert 'id="window-checks"' in html and "Window of the dynamic values" in html
+    assert res["window_checks"] and all(h["window_spans"] >= 2 for h in res["hot_spots"])
     # the gate survey by date, and a rerun reads every group from the cache
     r2 = CliRunner().invoke(main, args[:-1] + ["--survey", "2024-07-01", "--no-pdf"])
     assert r2.exit_code in (0, 1), r2.output
     res2 = json.loads((out / "results.json").read_text())
     assert res2["gate_survey"] == "S1"
-    assert res2["execution"]["groups"] == res2["execution"]["groups_from_cache"] >= 6
+    # the 6 groups of the 2-span windows come from the cache; the windows widened for this gate survey's hot spots
+    # may need groups of their own
+    assert res2["execution"]["groups_from_cache"] >= 6
+    assert res2["execution"]["groups"] - res2["execution"]["groups_from_cache"] <= 3
 
 
 def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):

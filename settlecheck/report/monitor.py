@@ -195,10 +195,22 @@ def _spot_rows(result: MonitoringResult, js: dict) -> list[dict]:
                 "dynamic": dyn,
                 "supports": supports,
                 "actions": a.actions[spot.label],
+                "window": _spot_window_text(result, spot),
                 "figure": hot_spot_figure(result, spot) if spot.cls != "normal" else "",
             }
         )
     return out
+
+
+def _spot_window_text(result: MonitoringResult, spot) -> str:
+    """The window of a hot spot's dynamic values and the convergence check behind it (one sentence)."""
+    if result.window_spans is None:
+        return ""
+    n = int(max(result.window_spans[k] for k in spot.supports))
+    c = result.window_choice_of(spot.supports)
+    if c is None:
+        return f"{n} spans each side (no window check: no dynamic rule applies)."
+    return f"{n} spans each side. {c.text()}"
 
 
 def _mode_row(s, horizon: float) -> dict:
@@ -289,6 +301,7 @@ def context(result: MonitoringResult) -> dict:
         "seeds": js["seeds"],
         "execution": js["execution"],
         "window_spans": result.static.window_spans,
+        "window_checks": [c.text() for c in result.window_choices],
         "refused": sum(1 for f in st["forecasts"] if f["selected"] is None),
     }
 
