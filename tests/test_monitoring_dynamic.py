@@ -300,7 +300,11 @@ def test_cli_monitor_bad_input_exits_2(trimmed, tmp_path):
     bad.write_text(bad.read_text().replace("speeds_kmh = [350]", "speeds_kmh = [900]"))
     r = CliRunner().invoke(main, ["monitor", str(bad), "-o", str(tmp_path / "o")])
     assert r.exit_code == 2 and "fleet[0].speeds_kmh" in r.output, r.output
-    bad.write_text(bad.read_text().replace("[track.irregularity]", '[track]\nrail = "chn60"\n[track.irregularity]'))
+    good = bad.read_text().replace("speeds_kmh = [900]", "speeds_kmh = [350]")
+    bad.write_text(good.replace("[monitor]\n", "[monitor]\nwindow_spans = 3\nwindow_max_spans = 2\n"))
+    r = CliRunner().invoke(main, ["monitor", str(bad), "-o", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "monitor.window_max_spans" in r.output and "3..6" in r.output, r.output
+    bad.write_text(good.replace("[track.irregularity]", '[track]\nrail = "chn60"\n[track.irregularity]'))
     r = CliRunner().invoke(main, ["monitor", str(bad), "-o", str(tmp_path / "o")])
     assert r.exit_code == 2, r.output
 
