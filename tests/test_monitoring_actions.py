@@ -246,3 +246,16 @@ def test_sample_report_page_one_names_the_locations(sample_static):
     assert "<b>P202</b> (K1206+533.4)" in cover and "P202-P204" in cover and "act-now" in cover
     assert 'id="signature-block"' in cover and "SYNTHETIC-MON-0001" in cover
     assert "Static screening only" in html and "CN.TB10621.SETTLE_DIFF_SLAB" in html
+
+
+def test_resurvey_intervals_of_the_classes():
+    """Act now monthly; watch half the line's interval (a line surveyed every 6 months by date, 5.98 months, gets
+    3); plan the smaller of half of it and half the months to the crossing; never below a month."""
+    from settlecheck.monitoring.urgency import resurvey_months
+
+    assert resurvey_months("act-now", 5.98, None) == 1
+    assert resurvey_months("watch", 5.98, None) == 3
+    assert resurvey_months("watch", 5.0, None) == 2
+    assert resurvey_months("plan", 5.98, 5.0) == 2 and resurvey_months("plan", 5.98, None) == 3
+    assert resurvey_months("plan", 5.98, 0.5) == 1
+    assert resurvey_months("normal", 5.98, None) == 6

@@ -231,7 +231,13 @@ def resurvey_months(cls: str, base: float, months_to_crossing: float | None) -> 
         m = 0.5 * base
     else:
         m = base
-    return max(1, int(np.floor(m)))
+    # whole months, rounded down, but a line surveyed "every 6 months" by date (181-184 days, 5.95-6.05 months)
+    # gets 3 months for watch, not 2: the floor is taken RESURVEY_SLACK_MONTHS above the value
+    return max(1, int(np.floor(m + RESURVEY_SLACK_MONTHS)))
+
+
+RESURVEY_SLACK_MONTHS = 0.1
+"""Slack of the rounding down of a re-survey interval to whole months [month] (about 3 days)."""
 
 
 @dataclass(frozen=True)
