@@ -11,6 +11,7 @@ modes, classes, hot spots and the fastener adjustment with its dynamic check -- 
 
 * ``monitor_seconds_<piers>_piers=``: the wall time of the gate;
 * ``cache_mb_per_group=``: the stored unit responses per (window type, train, speed) group;
+* the window convergence checks (window used per hot spot) and the number of screening passes;
 * the load average of the machine before and after (the machine may be shared: say so with the number).
 
 Usage: python benchmarks/bench_monitor.py [--piers 1000] [--trains 4] [--speeds 250 300 350] [--workers 2]
@@ -115,6 +116,9 @@ def main():
     print(f"groups: {ex['groups']} (unit-response groups computed: {len(npz)}), tasks {ex['tasks']}")
     print(f"dynamic screening (groups + superposition): {ex['dynamic_screening_s']:.1f} s")
     print(f"hot spots: {len(js['hot_spots'])}; verified cases: {js['screening_error']['verified_cases']}")
+    for c in res.window_choices:
+        print(f"window check: {c.text()}")
+    print(f"window passes: {ex.get('window_passes')}")
     print(f"load average after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
     print(f"cache_mb_per_group={size / max(len(npz), 1) / 1e6:.2f}")
     print(f"monitor_seconds_{a.piers}_piers={wall:.1f}")

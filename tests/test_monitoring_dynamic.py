@@ -260,7 +260,7 @@ def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):
     assert {"re-survey", "track-geometry check", "fastener adjustment", "structural measure"} <= actions
     # the hot spot's window was chosen by the convergence check, and its supports were screened on it
     # (on this line the 3-car train's response behind the 24 mm settlement keeps changing with the spans before
-    # the zone: the check at P004 is not converged at the cap of 4 spans, and says so)
+    # the zone: the check at P004 is not converged at the cap of 3 spans, and says so)
     w = res.window_choice_of(spot.supports)
     assert w is not None and w.pier in {"P002", SETTLED, "P004"} and w.steps
     assert w.converged or w.spans == res.monitor.window_max_spans

@@ -75,7 +75,7 @@ class MonitorSpec:
         "window_max_spans",
         ge=1,
         le=6,
-        default=4,
+        default=3,
         doc="widest window the convergence check of the window truncation may choose (at least window_spans)",
     )
     verify_margin: float = spec(
