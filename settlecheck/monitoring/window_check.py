@@ -204,7 +204,7 @@ def _values(setup: dyn.DynamicSetup, ctx, res, speed: float, girders: slice) -> 
     out = {}
     for c in crit:
         r = res
-        if c.active.rule.index == "deck_vertical_acceleration":
+        if c.active.index_entry is not None and c.active.index_entry.screening == "deck":
             r = replace(res, girder_acc=res.girder_acc[:, girders], girder_disp=res.girder_disp[:, girders])
         out[c.id] = float(c.value(r, zone)) / c.limit_si
     return out
