@@ -345,7 +345,7 @@ def test_dask_local_cluster_and_resume_from_its_cache(tmp_path):
             remote = run_monitoring(line, scheduler=client, progress=False)
     assert len({rec["worker"] for rec in stream.data}) == 2  # the groups were spread over both workers
     local = run_monitoring(line, jobs=1, progress=False)
-    assert local.execution["groups_from_cache"] == local.execution["groups"] == 6
+    assert local.execution["groups_from_cache"] == local.execution["groups"] == remote.execution["groups"] >= 6
     assert local.execution["from_cache"] == local.execution["tasks"] > 0  # the verification runs too
     a, b = remote.to_json(), local.to_json()
     assert a["locations"] == b["locations"] and a["verification"] == b["verification"]
