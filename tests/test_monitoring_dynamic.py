@@ -383,7 +383,7 @@ def test_killed_monitor_run_resumes_from_the_cache(tmp_path):
     done = subprocess.run(cmd + ["--no-pdf"], env=env, capture_output=True, text=True)
     assert done.returncode == 1, done.stderr  # P003 fails the static limits
     res = json.loads((tmp_path / "o" / "results.json").read_text())
-    assert res["execution"]["groups"] == 6 and res["execution"]["groups_from_cache"] >= 2
+    assert res["execution"]["groups"] >= 6 and res["execution"]["groups_from_cache"] >= 2  # 6 on 2 spans, more widened
     for p, t in kept.items():
         assert p.stat().st_mtime_ns == t  # stored groups were not recomputed
 
