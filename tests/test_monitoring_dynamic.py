@@ -13,14 +13,17 @@ import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from settlecheck.analysis.superposition import CHANNELS
 from settlecheck.analysis.sweep import context_for
 from settlecheck.cli import main
 from settlecheck.monitoring import dynamic as dyn
+from settlecheck.monitoring import groups as grp
 from settlecheck.monitoring.lines import load_line
 from settlecheck.monitoring.run import run_monitoring
 from settlecheck.monitoring.screening import location_windows
@@ -122,6 +125,36 @@ def test_vectorised_screening_equals_the_superposed_result(setup_and_responses):
         np.testing.assert_allclose(fast, slow, rtol=1e-10, err_msg=c.id)
 
 
+def test_stored_group_holds_what_the_screening_reads_and_screens_identically(setup_and_responses, tmp_path):
+    """A group stores the car-body and wheel channels at the zone samples and the girder accelerations in full
+    (float32, as the former store of every channel): the screened values are bit for bit those of the full
+    store, in a fraction of its size; every sample not stored is NaN and another zone is refused."""
+    _line, setup, ctx, _k, t, name, ur = setup_and_responses
+    zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+    crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(350 / 3.6, "ballastless")]
+    plan = grp.storage_plan(crit)
+    assert plan == {"carbody_acc": "zone", "girder_acc": "full", "wheel_force": "zone"}
+    path = tmp_path / "group.npz"
+    grp.save(grp.compact(ur, zone, plan), path)
+    stored = grp.load(path)
+
+    def f32(res):
+        return replace(res, **{c: getattr(res, c).astype(np.float32).astype(float) for c in CHANNELS})
+
+    full = dyn.UnitResponses(ur.smooth, [f32(r) for r in ur.r0], [f32(g) for g in ur.g])
+    S = np.random.default_rng(3).uniform(-0.005, 0.03, (40, setup.n_window_supports[t]))
+    for c in crit:
+        np.testing.assert_array_equal(dyn.screen_values(c, stored, zone, S), dyn.screen_values(c, full, zone, S))
+    full_bytes = sum(getattr(r, c).astype(np.float32).nbytes for r in (*ur.r0, *ur.g, ur.smooth) for c in CHANNELS)
+    assert path.stat().st_size < 0.3 * full_bytes, (path.stat().st_size, full_bytes)
+    assert np.isnan(stored.g[0].rail_disp).all() and np.isnan(stored.r0[0].wheel_force).any()
+    with pytest.raises(ValueError, match="zone"):
+        dyn.screen_values(crit[0], stored, (zone[0] + 1.0, zone[1]), S)
+    # an index screened on a superposed result (a plugin's) needs every channel of the whole run
+    plugin = replace(crit[0], index_fn=lambda res, z, rule, c: 0.0)
+    assert grp.storage_plan([*crit, plugin]) == {c: "full" for c in CHANNELS}
+
+
 def test_screening_error_against_full_runs(setup_and_responses, trimmed):
     """Screened values of measured-like profiles of three locations against full runs of the same window: the
     relative error is below the study's verification tolerance (0.5 %, analysis.sweep.VERIFY_TOLERANCE)."""
@@ -168,12 +201,17 @@ def test_cli_monitor_gate_junit_results_and_resume(trimmed, tmp_path):
     html = (out / "monitor.html").read_text()
     assert "SYNTHETIC DATA" in html and "Worst locations" in html and "Speed restrictions" in html
     assert "Hot spots and actions" in html and "Caveats" in html and 'id="signature-block"' in html
+    assert 'id="window-checks"' in html and "Window of the dynamic values" in html
+    assert res["window_checks"] and all(h["window_spans"] >= 2 for h in res["hot_spots"])
     # the gate survey by date, and a rerun reads every group from the cache
     r2 = CliRunner().invoke(main, args[:-1] + ["--survey", "2024-07-01", "--no-pdf"])
     assert r2.exit_code in (0, 1), r2.output
     res2 = json.loads((out / "results.json").read_text())
     assert res2["gate_survey"] == "S1"
-    assert res2["execution"]["groups"] == res2["execution"]["groups_from_cache"] == 6
+    # the 6 groups of the 2-span windows come from the cache; the windows widened for this gate survey's hot spots
+    # may need groups of their own
+    assert res2["execution"]["groups_from_cache"] >= 6
+    assert res2["execution"]["groups"] - res2["execution"]["groups_from_cache"] <= 3
 
 
 def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):
@@ -220,11 +258,39 @@ def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):
     assert adj.dynamic_before > adj.dynamic_after
     actions = {x.kind for x in a.actions[spot.label]}
     assert {"re-survey", "track-geometry check", "fastener adjustment", "structural measure"} <= actions
-    # the window check ran on the governing location, one span wider, on the smooth track
-    w = res.window_check
-    assert w is not None and (w.spans, w.wider) == (2, 3) and set(w.narrow) == set(w.wide) and w.narrow
-    assert w.pier in {"P002", SETTLED, "P004", "P005"} and all(v > 0 for v in w.wide.values())
-    assert res.to_json()["window_check"]["converged"] == (max(w.differences.values()) <= 0.01)
+    # the hot spot's window was chosen by the convergence check, and its supports were screened on it
+    # (on this line the 3-car train's response behind the 24 mm settlement keeps changing with the spans before
+    # the zone: the check at P004 is not converged at the cap of 3 spans, and says so)
+    w = res.window_choice_of(spot.supports)
+    assert w is not None and w.pier in {"P002", SETTLED, "P004"} and w.steps
+    assert w.converged or w.spans == res.monitor.window_max_spans
+    assert all(int(res.window_spans[k]) == w.spans for k in spot.supports)
+    assert all(int(res.window_spans[k]) == 2 for k in range(N_SPANS + 1) if k not in spot.supports)
+    hs = res.to_json()["hot_spots"][0]
+    assert hs["window_spans"] == w.spans and hs["window_check"]["converged"] is w.converged
+
+
+def test_window_chosen_by_a_convergence_check(trimmed):
+    """P003 (24 mm): its 2-span window against 3 spans differs by 9 % in the wheel unloading rate (on the 2-span
+    window the train runs onto the bridge one span before the zone), so the window is widened to 3 spans, which
+    agree with 4 (on this short line both are the whole line). P002's 2-span window already starts at the abutment
+    and one span more ahead changes nothing within 1 %: it stays at 2. At a cap of 3 spans P003's check is not
+    converged and says so, naming the pier and the index."""
+    from settlecheck.monitoring.window_check import SmoothRuns, choose_window
+
+    line = load_line(trimmed)
+    s = load_surveys(trimmed.parent / "surveys.csv", line).right[-1]
+    runs = SmoothRuns(line)
+    k = line.index(SETTLED)
+    wide = choose_window(runs, "P002-P004", (2, 3, 4), k, "CRH380A", 350 / 3.6, s, "right", 2, 4)
+    assert wide.spans == 3 and wide.converged and len(wide.steps) == 2
+    assert wide.steps[0].worst[1] > 0.05 and wide.steps[1].worst[1] <= 0.01
+    stay = choose_window(runs, "P002", (2,), line.index("P002"), "CRH380A", 350 / 3.6, s, "right", 2, 4)
+    assert stay.spans == 2 and stay.converged and len(stay.steps) == 1
+    capped = choose_window(runs, "P003", (3,), k, "CRH380A", 350 / 3.6, s, "right", 2, 3)
+    assert capped.converged is False and capped.spans == 3
+    assert "NOT CONVERGED" in capped.text() and SETTLED in capped.text() and capped.difference[0] in capped.text()
+    assert capped.to_json()["converged"] is False and capped.to_json()["window_spans"] == 3
 
 
 def test_cli_monitor_bad_input_exits_2(trimmed, tmp_path):
@@ -234,7 +300,11 @@ def test_cli_monitor_bad_input_exits_2(trimmed, tmp_path):
     bad.write_text(bad.read_text().replace("speeds_kmh = [350]", "speeds_kmh = [900]"))
     r = CliRunner().invoke(main, ["monitor", str(bad), "-o", str(tmp_path / "o")])
     assert r.exit_code == 2 and "fleet[0].speeds_kmh" in r.output, r.output
-    bad.write_text(bad.read_text().replace("[track.irregularity]", '[track]\nrail = "chn60"\n[track.irregularity]'))
+    good = bad.read_text().replace("speeds_kmh = [900]", "speeds_kmh = [350]")
+    bad.write_text(good.replace("[monitor]\n", "[monitor]\nwindow_spans = 3\nwindow_max_spans = 2\n"))
+    r = CliRunner().invoke(main, ["monitor", str(bad), "-o", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "monitor.window_max_spans" in r.output and "3..6" in r.output, r.output
+    bad.write_text(good.replace("[track.irregularity]", '[track]\nrail = "chn60"\n[track.irregularity]'))
     r = CliRunner().invoke(main, ["monitor", str(bad), "-o", str(tmp_path / "o")])
     assert r.exit_code == 2, r.output
 
@@ -275,7 +345,7 @@ def test_dask_local_cluster_and_resume_from_its_cache(tmp_path):
             remote = run_monitoring(line, scheduler=client, progress=False)
     assert len({rec["worker"] for rec in stream.data}) == 2  # the groups were spread over both workers
     local = run_monitoring(line, jobs=1, progress=False)
-    assert local.execution["groups_from_cache"] == local.execution["groups"] == 6
+    assert local.execution["groups_from_cache"] == local.execution["groups"] == remote.execution["groups"] >= 6
     assert local.execution["from_cache"] == local.execution["tasks"] > 0  # the verification runs too
     a, b = remote.to_json(), local.to_json()
     assert a["locations"] == b["locations"] and a["verification"] == b["verification"]
@@ -313,7 +383,7 @@ def test_killed_monitor_run_resumes_from_the_cache(tmp_path):
     done = subprocess.run(cmd + ["--no-pdf"], env=env, capture_output=True, text=True)
     assert done.returncode == 1, done.stderr  # P003 fails the static limits
     res = json.loads((tmp_path / "o" / "results.json").read_text())
-    assert res["execution"]["groups"] == 6 and res["execution"]["groups_from_cache"] >= 2
+    assert res["execution"]["groups"] >= 6 and res["execution"]["groups_from_cache"] >= 2  # 6 on 2 spans, more widened
     for p, t in kept.items():
         assert p.stat().st_mtime_ns == t  # stored groups were not recomputed
 
