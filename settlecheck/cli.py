@@ -261,23 +261,45 @@ def library_show(name):
     raise InputError("<library>", name, "no such data set; see 'settlecheck library'")
 
 
-def _print_transition(tr: dict | None) -> None:
-    """The static transition rules and the critical embankment settlement of ``check`` (nothing without them)."""
+def _print_transition(tr: dict | None, rows: bool = True) -> None:
+    """The embankment at the abutments: with ``rows`` its static transition rules (the columns of ``check``), then
+    every rule failing at its design settlement with value and limit and the critical embankment settlement
+    (nothing without an embankment-abutment transition)."""
+    from settlecheck.report.transition import failure_text
+
     if not tr:
         return
-    for s in tr["static_checks"]:
-        click.echo(
-            f"{'transition':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
-            f"{s['limit']:9.4g} {s['utilisation']:6.3f}  {s['status'].upper()}"
-        )
+    emb = tr.get("embankment")
+    if rows and tr["static_checks"]:
+        at = f" {emb['design_settlement_mm']:.2f} mm" if emb else ""
+        click.echo(f"embankment at the abutments, at its design settlement{at} (the piers at theirs):")
+        for s in tr["static_checks"]:
+            click.echo(
+                f"{'transition':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
+                f"{s['limit']:9.4g} {_unit(s['unit']):>5s} {s['utilisation']:6.3f}  {s['status'].upper()}"
+            )
+    for f in tr.get("design_failures") or []:
+        click.echo(f"embankment FAILS: {failure_text(f)}")
     c = tr["critical_embankment"]
-    if c is not None:
+    if c is not None and emb:
         where = (
             f"{c['settlement_mm']:.2f} mm ({c['rule_id']}, {c['kind']})"
             if c["settlement_mm"] is not None
             else ("not reached within the settlement range")
         )
-        click.echo(f"critical embankment settlement: {where}")
+        mu = tr.get("max_utilisation")
+        util = "" if mu is None else f", utilisation {mu['utilisation']:.2f} ({mu['rule_id']})"
+        state = "FAIL" if tr.get("design_failures") else "PASS"
+        click.echo(
+            f"critical embankment settlement: {where}, design {emb['design_settlement_mm']:.2f} mm{util}, {state}"
+        )
+    for r in tr.get("not_evaluated") or []:
+        click.echo(f"transition rule not evaluated: {r['rule_id']} - {r['reason']}")
+
+
+def _unit(u: str) -> str:
+    """A rule unit for the console (1 -> -, permille -> ‰)."""
+    return {"1": "-", "permille": "‰", "m/s2": "m/s²"}.get(u, u)
 
 
 @main.command()
@@ -776,7 +798,8 @@ def _print_verdict(res):
         return
     click.echo(f"verdict: {vd['statement']}")
     for n in vd.get("notes", []):
-        click.echo(f"  {'not a compliance verdict' if n['blocks_compliance'] else 'note'}: {n['text']}")
+        label = "not a compliance verdict" if n["blocks_compliance"] else "note"
+        click.echo(f"  {'embankment' if n['kind'].startswith('embankment') else label}: {n['text']}")
 
 
 def _print_margins(res):
@@ -923,6 +946,7 @@ def report(project, outdir, pdf, jobs, scheduler, connect_timeout, force, no_cac
     written = api.write_report(study, outdir, pdf=pdf)
     res = study.to_json()
     _print_governing(res)
+    _print_transition(res.get("transition"))
     _print_verdict(res)
     click.echo(f"wrote {written.html} and {written.results}")
     if written.pdf_note:
@@ -958,21 +982,27 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
     _print_governing(res)
     if dc["design_settlement_mm"] is not None:
         _print_margins(res)
+        if (res.get("transition") or {}).get("embankment"):
+            click.echo(
+                f"pier rules at the pier's design settlement {dc['design_settlement_mm']:.2f} mm, without the "
+                "embankment settlement:"
+            )
         click.echo(
-            f"{'train':>10s} {'km/h':>5s} {'girder':>7s} {'rule':>26s} {'value':>9s} {'limit':>9s} {'util':>6s}  status"
+            f"{'train':>10s} {'km/h':>5s} {'girder':>7s} {'rule':>26s} {'value':>9s} {'limit':>9s} {'unit':>5s} "
+            f"{'util':>6s}  status"
         )
         for o in dc["outcomes"]:
             val = "" if o["value"] is None else f"{o['value']:9.4f}"
             util = "" if o["utilisation"] is None else f"{o['utilisation']:6.3f}"
             click.echo(
                 f"{o['train']:>10s} {o['speed_kmh']:5g} {o['girder']:>7s} {o['rule_id']:>26s} {val:>9s} "
-                f"{o['limit']:9.4g} {util:>6s}  {o['status'].upper()}"
+                f"{o['limit']:9.4g} {_unit(o.get('unit', '')):>5s} {util:>6s}  {o['status'].upper()}"
             )
         for s in res["static_checks"]:
             if "status" in s:
                 click.echo(
                     f"{'static':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
-                    f"{s['limit']:9.4g} {s['utilisation']:6.3f}  {s['status'].upper()}"
+                    f"{s['limit']:9.4g} {_unit(s.get('unit', '')):>5s} {s['utilisation']:6.3f}  {s['status'].upper()}"
                 )
     _print_transition(res.get("transition"))
     if dc["target_threshold_mm"] is not None:

@@ -8,7 +8,7 @@ Frozen dataclasses in SI units (settlements [m], speeds [m/s], index values [SI]
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from settlecheck.analysis.cases import Case
@@ -920,6 +920,9 @@ class Verdict:
         Trains whose physical inputs are identical to the governing train's (sharing one result).
     notes : tuple of VerdictNote
         What page 1 states beside the verdict: what is missing for a compliance verdict and every validity note.
+    pier_status : str or None
+        ``pass`` / ``fail`` of the piers alone (without the embankment settlement) when the study has an
+        embankment-abutment transition (:func:`with_transition`; :attr:`status` then covers both); None otherwise.
     """
 
     status: str
@@ -946,6 +949,7 @@ class Verdict:
     caveats: tuple[str, ...]
     identical_inputs: tuple[str, ...]
     notes: tuple[VerdictNote, ...] = ()
+    pier_status: str | None = None
 
     @property
     def complete(self) -> bool:
@@ -1001,6 +1005,7 @@ class Verdict:
             "complete": self.complete,
             "display": self.display,
             "notes": [n.to_json() for n in self.notes],
+            "pier_status": self.pier_status,
         }
 
 
@@ -1009,6 +1014,86 @@ def verdict_statement(status: str, complete: bool) -> str:
     if status != "pass":
         return FAIL_STATEMENT
     return PASS_COMPLETE if complete else PASS_QUALIFIED
+
+
+def failure_text(f: dict) -> str:
+    """``RULE value unit > limit limit unit (line, case)`` of a failing embankment rule (an item of
+    :meth:`settlecheck.rules.transition.TransitionResult.failures`, results.json ``transition.design_failures``)."""
+    u = {"m/s2": "m/s²", "1": "", "permille": "‰"}.get(f["unit"], f["unit"])
+    where = f"line {f['girder']}" + (f", {f['case']}, dynamic" if f["case"] else ", static")
+    if f["value"] is None:
+        return f"{f['rule_id']} exceeds its limit ({where})"
+    return f"{f['rule_id']} {f['value']:.4g} {u} > limit {f['limit']:.4g} {u} ({where})".replace("  ", " ")
+
+
+PIER_WITHOUT_EMBANKMENT = "the pier verdict is computed without the embankment settlement"
+
+
+def transition_notes(tr, pier_passed: bool) -> list[VerdictNote]:
+    """What page 1 states about the embankment at the abutments (``tr`` a
+    :class:`settlecheck.rules.transition.TransitionResult`): its failing rules with value and limit (kind
+    ``embankment-fail``), or its critical settlement and highest utilisation when it passes (``embankment``), or
+    its rules as not evaluated without ``[track.embankment]``; each keeps the pier statement apart
+    (``pier_passed``: the pier's design check without the embankment)."""
+    notes = [
+        VerdictNote("not-evaluated", f"{r} ({tr.rules[r].rule.title}): not evaluated - {why}")
+        for r, why in tr.not_evaluated
+    ]
+    emb = tr.embankment
+    if emb is None:
+        return notes
+    pier = f"{PIER_WITHOUT_EMBANKMENT} (the piers {'pass' if pier_passed else 'FAIL'})"
+    fails = tr.failures()
+    if fails:
+        text = (
+            f"The embankment at the abutments FAILS at its design settlement {emb['design_settlement_mm']:.2f} mm: "
+            f"{'; '.join(failure_text(f) for f in fails)}. The failure is the embankment's; {pier}"
+        )
+        return [*notes, VerdictNote("embankment-fail", text)]
+    c, mu = tr.critical, tr.max_utilisation()
+    crit = "not reached within its range"
+    if c is not None and c.settlement is not None:
+        crit = f"{to_mm(c.settlement):.2f} mm ({c.rule_id}, {c.kind})"
+    util = "" if mu is None else f", highest utilisation {mu['utilisation']:.2f} ({mu['rule_id']})"
+    text = (
+        f"Embankment at the abutments: critical settlement {crit}, design {emb['design_settlement_mm']:.2f} mm"
+        f"{util}, PASS; {PIER_WITHOUT_EMBANKMENT}"
+    )
+    return [*notes, VerdictNote("embankment", text, blocks_compliance=False)]
+
+
+def with_transition(v: Verdict, tr) -> Verdict:
+    """The verdict with the embankment at the abutments (``tr`` a
+    :class:`settlecheck.rules.transition.TransitionResult`, None without track sections): a failing transition rule
+    fails it; its notes (:func:`transition_notes`) join page 1; the evaluated transition rules count among the
+    evaluated and the non-normative rules. The admissible settlement and the pier figures stay the pier's."""
+    if tr is None:
+        return v
+    evaluated = v.evaluated + tuple(r for r in tr.evaluated if r not in v.evaluated)
+    non_normative = v.non_normative + tuple(r for r in tr.non_normative if r not in v.non_normative)
+    notes = [n for n in v.notes if n.kind != "non-normative"]
+    notes += transition_notes(tr, v.status == "pass")
+    if non_normative:
+        notes.append(
+            VerdictNote(
+                "non-normative",
+                f"{len(non_normative)} of {len(evaluated)} evaluated rules have a limit not verified as normative "
+                "(clause not read in the code's text)",
+            )
+        )
+    not_evaluated = v.not_evaluated + tuple((r, tr.rules[r].rule.title) for r, _ in tr.not_evaluated)
+    status = "pass" if v.status == "pass" and tr.passed else "fail"
+    complete = not any(n.blocks_compliance for n in notes)
+    return replace(
+        v,
+        status=status,
+        statement=verdict_statement(status, complete),
+        evaluated=evaluated,
+        non_normative=non_normative,
+        not_evaluated=not_evaluated,
+        notes=tuple(notes),
+        pier_status=v.status if tr.embankment is not None else None,
+    )
 
 
 @dataclass(frozen=True)

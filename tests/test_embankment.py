@@ -224,7 +224,22 @@ def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_ju
     assert "CN.TB10621.TRANS_DIFF_SLAB: 6 mm &gt; 5" in xml
     import json
 
-    tr = json.loads(out.read_text())["transition"]
+    res = json.loads(out.read_text())
+    tr = res["transition"]
+    # page 1 and the conclusions: the failure is the embankment's, value against limit; the piers apart
+    failing = "CN.TB10621.TRANS_DIFF_SLAB 6 mm > limit 5 mm (line 32 m, static)"
+    assert f"embankment FAILS: {failing}" in r.output
+    vd = res["verdict"]
+    assert vd["status"] == "fail" and vd["pier_status"] == "pass"
+    (note,) = [n for n in vd["notes"] if n["kind"] == "embankment-fail"]
+    assert failing in note["text"] and "the pier verdict is computed without the embankment settlement" in note["text"]
+    assert {"CN.TB10621.TRANS_DIFF_SLAB", "CN.TB10621.TRANS_ANGLE_SLAB"} <= set(vd["non_normative"])
+    assert len(vd["evaluated"]) == len(vd["non_normative"]) == 9
+    from settlecheck.report.conclusions import conclusions
+
+    text = " ".join(conclusions(res, [])["conclusions"])
+    assert "FAIL — the embankment at the abutments fails (CN.TB10621.TRANS_DIFF_SLAB" in text
+    assert "every evaluated pier rule holds" in text and "every evaluated rule holds" not in text
     assert tr["passed"] is False and tr["critical_embankment"]["settlement_mm"] == pytest.approx(5.0)
     assert tr["lines"][0]["dynamic_critical"]["status"] == "not-reached"
     levels = sorted({b["embankment_settlement_mm"] for b in tr["lines"][0]["boundaries"]})
@@ -300,12 +315,46 @@ def test_graded_transition_runs_every_boundary_against_its_baseline(tmp_path):
 def test_the_conclusions_name_the_critical_embankment_settlement():
     from settlecheck.report.transition import transition_conclusions
 
+    fail = {"rule_id": "R.DIFF", "kind": "static", "girder": "32 m", "case": None, "value": 6.0, "limit": 5.0}
     tr = {
         "embankment": {"shape": "cosine", "design_settlement_mm": 6.0, "settlement_range_mm": [0.0, 10.0]},
         "critical_embankment": {"settlement_mm": 5.0, "kind": "static", "rule_id": "R.DIFF", "girder": "32 m"},
-        "static_checks": [{"rule_id": "R.DIFF", "status": "fail"}, {"rule_id": "R.ANGLE", "status": "pass"}],
-        "lines": [{"design_failing_rule": None}],
+        "design_failures": [fail | {"unit": "mm"}],
+        "max_utilisation": {"rule_id": "R.DIFF", "girder": "32 m", "utilisation": 1.2},
     }
     (text,) = transition_conclusions({"transition": tr})
-    assert "is 5.00 mm, governed by the static rule R.DIFF (line 32 m)" in text and "R.DIFF fail(s)" in text
+    assert "is 5.00 mm, governed by the static rule R.DIFF (line 32 m)" in text
+    assert "it fails: R.DIFF 6 mm > limit 5 mm (line 32 m, static)" in text
+    assert "the pier verdict is computed without the embankment settlement" in text
+    (text,) = transition_conclusions({"transition": tr | {"design_failures": []}})
+    assert "every transition rule passes (highest utilisation 1.20, R.DIFF)" in text
     assert transition_conclusions({"transition": None}) == []
+
+
+@pytest.mark.parametrize("kind", ["linear", "cosine"])
+def test_angle_index_by_hand_for_linear_and_cosine_ramps(kind):
+    """The angular change is the largest slope change between the deck and the settled bed (the envelope,
+    docs/embankment.md): by hand, e = 4 mm over L = 20 m, pier 1 of three 32 m spans settled by d = 2 mm; the
+    approach deck tilts by d / l, the exit deck not. Linear: e / L + d / l at the face; cosine: pi e / (2 L) + d / l
+    with the bed slope at L / 2, where the bed at the face has no slope."""
+    from settlecheck.rules import transition as rt
+
+    e, L, d, span = 4e-3, 20.0, 2e-3, 32.0
+    support_x, pattern = np.array([0.0, span, 2 * span, 3 * span]), np.array([0.0, 1.0, 0.0, 0.0])
+    samples = embankment.bed_samples(embankment.BedShape(kind, ("approach", "exit"), e, L), 3 * span)
+    terms = rt.index_terms("angle", samples, support_x, pattern)
+    bed_max = e / L if kind == "linear" else np.pi * e / (2 * L)
+    assert rt.index_value(terms, e, d) == pytest.approx(bed_max + d / span, rel=1e-9)
+    parts = rt.index_parts(terms, rt.face_distances("angle", samples, 3 * span), e, d)
+    assert parts.side == "approach" and parts.deck == pytest.approx(d / span)
+    assert parts.bed == pytest.approx(-bed_max, rel=1e-9)  # dw/dx < 0: the approach bed falls away from the face
+    assert abs(parts.bed - parts.deck) == pytest.approx(rt.index_value(terms, e, d))
+    if kind == "linear":
+        assert parts.bed_at_face == pytest.approx(-e / L)
+    else:
+        assert parts.distance == pytest.approx(L / 2) and abs(parts.bed_at_face) < 1e-2 * bed_max
+    # the settlement index: the bed's amplitude against the (unsettled) abutment, at the ramp's end
+    s_terms = rt.index_terms("settlement", samples, support_x, pattern)
+    s_parts = rt.index_parts(s_terms, rt.face_distances("settlement", samples, 3 * span), e, d)
+    assert rt.index_value(s_terms, e, d) == pytest.approx(e) and s_parts.deck == 0.0
+    assert s_parts.distance == pytest.approx(L)

@@ -349,7 +349,7 @@ CATALOGUE = Catalogue(
         ),
         IndexEntry(
             "embankment_angular_change",
-            "angular change between the settled embankment and the deck",
+            "largest slope change between the deck and the settled embankment (envelope)",
             "rad",
             EMBANKMENT,
             transition="angle",

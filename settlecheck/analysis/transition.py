@@ -429,6 +429,16 @@ def first_failing(results: list[SimulationResult], criteria, zone) -> str | None
     return None
 
 
+def first_failure(results: list[SimulationResult], criteria, zone) -> tuple[str, float, float] | None:
+    """(id, worst value [SI], limit [SI]) of the first criterion (in rule order) failing over ``results``; None if
+    all pass (:func:`first_failing` with the numbers a checker needs)."""
+    for c in criteria:
+        v = max(c.value(res, zone) for res in results)
+        if not c.passes(v):
+            return c.id, float(v), float(c.limit_si)
+    return None
+
+
 def dynamic_critical(ctx, train, speed, line, criteria, levels, level_runs, realizations) -> DynamicCritical:
     """Bracket on the table's levels (their runs ``level_runs``), then bisect with full runs of every realization
     to :data:`CRITICAL_RESOLUTION`. The dynamic indices are taken as monotone in the amplitude between the
@@ -521,6 +531,8 @@ class LineTransition:
         The dynamic critical embankment amplitude (None without an embankment).
     design_failing : str or None
         The first dynamic rule failing at the design level (None: all pass).
+    design_failing_value, design_failing_limit : float or None
+        Its worst value over the realizations and its limit at the design level [SI of the index].
     """
 
     train: str
@@ -532,6 +544,8 @@ class LineTransition:
     trace: WheelTrace
     critical: DynamicCritical | None
     design_failing: str | None = None
+    design_failing_value: float | None = None
+    design_failing_limit: float | None = None
 
     def to_json(self, with_trace: bool = True) -> dict:
         """Display form; the trace only in the cache (``with_trace``)."""
@@ -544,6 +558,8 @@ class LineTransition:
             "boundaries": [r.to_json() for r in self.rows],
             "dynamic_critical": None if self.critical is None else self.critical.to_json(),
             "design_failing_rule": self.design_failing,
+            "design_failing_value_si": self.design_failing_value,
+            "design_failing_limit_si": self.design_failing_limit,
         }
         return out | ({"trace": self.trace.to_json()} if with_trace else {})
 
@@ -561,6 +577,8 @@ class LineTransition:
             WheelTrace.from_json(d["trace"]),
             None if crit is None else DynamicCritical.from_json(crit),
             d["design_failing_rule"],
+            d.get("design_failing_value_si"),
+            d.get("design_failing_limit_si"),
         )
 
 
@@ -586,7 +604,7 @@ def line_transition(ctx: StudyContext, train: str, speed: float, line: str, crit
         tuple(rows),
         WheelTrace.of(design_runs[0]),
         crit,
-        first_failing(design_runs, criteria, evaluation_zone(lc)),
+        *(first_failure(design_runs, criteria, evaluation_zone(lc)) or (None, None, None)),
     )
 
 

@@ -15,14 +15,31 @@ def _mm(x: float | None) -> str:
     return "—" if x is None else f"{x:.2f} mm"
 
 
+def _embankment(res: dict) -> bool:
+    """Whether the study has a settled embankment at the abutments (its result is reported apart)."""
+    return bool((res.get("transition") or {}).get("embankment"))
+
+
+def _statement(res: dict) -> str:
+    """The verdict statement; with an embankment, which part fails and what the piers do on their own."""
+    vd = res["verdict"]
+    fails = (res.get("transition") or {}).get("design_failures") or []
+    if not fails:
+        return vd["statement"]
+    ids = ", ".join(dict.fromkeys(f["rule_id"] for f in fails))
+    pier = "pass" if vd.get("pier_status") == "pass" else "fail"
+    return f"{vd['statement']} — the embankment at the abutments fails ({ids}); the piers {pier} on their own"
+
+
 def _governs(res: dict) -> list[str]:
     """What governs the admissible settlement, and by how much."""
     vd, g = res["verdict"], res["governing"]
     if vd["admissible_settlement_mm"] is None:
         return []
     s, d = vd["static"]["critical_settlement_mm"], vd["dynamic"]["critical_settlement_mm"]
+    of = " of the piers (without the embankment settlement)" if _embankment(res) else ""
     text = (
-        f"The admissible settlement is {_mm(vd['admissible_settlement_mm'])}, governed by the "
+        f"The admissible settlement{of} is {_mm(vd['admissible_settlement_mm'])}, governed by the "
         f"{vd['governed_by']} check {vd['governing_rule']} (girder line {vd['governing_girder']})."
     )
     if vd["governed_by"] == "static" and d is not None and s:
@@ -43,21 +60,21 @@ def _at_design(res: dict) -> list[str]:
     if dc["design_settlement_mm"] is None:
         return []
     st, dyn = vd["static"], vd["dynamic"]
-    text = f"At the design settlement {_mm(dc['design_settlement_mm'])}: {vd['statement']}."
+    text = f"At the design settlement {_mm(dc['design_settlement_mm'])}: {_statement(res)}."
     if st["margin_factor"] is not None:
         util = (
             ""
             if st["max_utilisation"] is None
             else f" (utilisation {st['max_utilisation']:.2f}, {st['max_utilisation_rule']})"
         )
-        text += f" Static λ* = {st['margin_factor']:.2f}{util}."
+        text += f" Static λ* = {st['margin_factor']:.2f}{util}" + (" of the pier rules." if _embankment(res) else ".")
     if dyn["margin_factor"] is not None:
         text += f" Dynamic λ* = {dyn['margin_factor']:.2f}."
     mu = dyn["max_utilisation_case"]
     if mu is not None:
         text += (
-            f" The highest dynamic utilisation is {mu['utilisation']:.2f} ({mu['rule_id']}, {mu['train']}, "
-            f"{mu['speed_kmh']:g} km/h, line {mu['girder']})."
+            f" The highest dynamic utilisation{' of the pier rules' if _embankment(res) else ''} is "
+            f"{mu['utilisation']:.2f} ({mu['rule_id']}, {mu['train']}, {mu['speed_kmh']:g} km/h, line {mu['girder']})."
         )
     return [text]
 
@@ -97,6 +114,11 @@ def _speeds(res: dict) -> list[str]:
     limited = [a for a in res["admissible_speeds"] if a["status"] != "all-speeds-pass"]
     if not limited:
         if res["admissible_speeds"]:
+            if _embankment(res):
+                return [
+                    "At the design settlement every evaluated pier rule holds at every study speed of every train "
+                    "(without the embankment settlement; the embankment's result is stated apart)."
+                ]
             return ["At the design settlement every evaluated rule holds at every study speed of every train."]
         return []
     parts = []

@@ -329,7 +329,12 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
     if study.admissible_speeds:
         num.table(
             "admissible",
-            "Admissible speed per train and girder line at the design settlement (every evaluated rule holds).",
+            "Admissible speed per train and girder line at the design settlement (every evaluated "
+            + (
+                "pier rule holds, without the embankment settlement)."
+                if (res.get("transition") or {}).get("embankment")
+                else "rule holds)."
+            ),
             "headline",
         )
     num.table("static", "Static code limits on the settlement pattern at the design settlement.", "headline")

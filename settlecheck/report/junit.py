@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 
+from settlecheck.report.transition import failure_text
+
 
 def _unit(u: str) -> str:
     """A unit after a value in a message: " g", " mm"; nothing for a dimensionless value ("1") [-]."""
@@ -22,13 +24,16 @@ def _transition_cases(suite, tr: dict) -> tuple[int, int]:
             ET.SubElement(
                 case, "failure", message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}"
             )
+    dynamic = {(f["girder"], f["case"]): f for f in tr.get("design_failures", []) if f["kind"] == "dynamic"}
     for t in tr.get("lines", []) if tr.get("embankment") else []:
         name = f"dynamic rules at the design embankment settlement, {t['train']} {t['speed_kmh']:.0f} km/h"
         case = ET.SubElement(suite, "testcase", classname=f"transition.{t['girder']}", name=name)
         n += 1
         if t["design_failing_rule"]:
             fail += 1
-            ET.SubElement(case, "failure", message=f"{t['design_failing_rule']} fails (results.json transition)")
+            f = dynamic.get((t["girder"], f"{t['train']}, {t['speed_kmh']:.0f} km/h"))
+            text = failure_text(f) if f else f"{t['design_failing_rule']} exceeds its limit"
+            ET.SubElement(case, "failure", message=f"{text} at the design embankment settlement")
     return n, fail
 
 

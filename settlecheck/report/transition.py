@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from settlecheck.analysis.transition import LEVELS, WINDOW
 from settlecheck.report import figures
+from settlecheck.results import failure_text
 from settlecheck.units import to_kmh, to_kn, to_mm, to_mn_per_m
 
 
@@ -100,11 +101,16 @@ def transition_conclusions(res: dict) -> list[str]:
         head = f"no rule reaches its limit up to {emb['settlement_range_mm'][1]:.2f} mm"
     else:
         head = f"{c['settlement_mm']:.2f} mm, governed by the {c['kind']} rule {c['rule_id']} (line {c['girder']})"
-    failing = [s["rule_id"] for s in tr["static_checks"] if s["status"] == "fail"]
-    failing += [t["design_failing_rule"] for t in tr["lines"] if t["design_failing_rule"]]
-    state = "every transition rule passes" if not failing else f"{', '.join(failing)} fail(s)"
+    fails = tr.get("design_failures") or []
+    if fails:
+        state = "it fails: " + "; ".join(failure_text(f) for f in fails)
+    else:
+        mu = tr.get("max_utilisation")
+        util = "" if mu is None else f" (highest utilisation {mu['utilisation']:.2f}, {mu['rule_id']})"
+        state = f"every transition rule passes{util}"
     return [
         f"The critical embankment settlement (the largest amplitude of the {emb['shape']} bed settlement next to "
         f"the abutments at which every rule passes, the piers at their design settlement) is {head}; at the "
-        f"design embankment settlement {emb['design_settlement_mm']:.2f} mm {state}."
+        f"design embankment settlement {emb['design_settlement_mm']:.2f} mm {state}. This is the embankment's "
+        "result: the pier verdict is computed without the embankment settlement."
     ]

@@ -66,6 +66,58 @@ def index_terms(transition: str, samples: list[BedSamples], support_x, shape) ->
     return out
 
 
+@dataclass(frozen=True)
+class IndexParts:
+    """The parts of a static transition index at its governing bed sample, for a checker to recompute it by hand:
+    value = |bed - deck|.
+
+    Attributes
+    ----------
+    side : str
+        The governing abutment: ``approach`` (x = 0) or ``exit`` (end of the last girder).
+    distance : float
+        Distance of the governing sample from the abutment face [m].
+    bed : float
+        The bed's settlement [m] (differential settlement) or slope dw/dx, w down [rad] (angular change) there.
+    deck : float
+        The abutment's settlement [m] or the abutment girder's tilt dw/dx [rad] from the pier pattern.
+    bed_at_face : float
+        The bed's settlement or slope at the sample nearest the abutment face [m or rad].
+    """
+
+    side: str
+    distance: float
+    bed: float
+    deck: float
+    bed_at_face: float
+
+
+def index_parts(terms: list[Terms], faces: list[np.ndarray], e: float, d: float) -> IndexParts | None:
+    """The :class:`IndexParts` of the governing sample; ``faces`` the distance from the abutment face of each
+    term's samples [m] (None without samples)."""
+    best = None
+    for t, r in zip(terms, faces, strict=True):
+        if len(t.g) == 0:
+            continue
+        v = np.abs(e * t.g - d * t.c)
+        i, i0 = int(np.argmax(v)), int(np.argmin(r))
+        if best is None or v[i] > best[0]:
+            best = (v[i], IndexParts(t.side, float(r[i]), float(e * t.g[i]), float(d * t.c), float(e * t.g[i0])))
+    return None if best is None else best[1]
+
+
+def face_distances(transition: str, samples: list[BedSamples], end: float) -> list[np.ndarray]:
+    """Distance from the abutment face [m] of the points of each index term (:func:`index_terms`): the bed samples
+    for the settlement, the slope points (the chord midpoints of a CSV) for the angle."""
+    out = []
+    for smp in samples:
+        x = smp.x
+        if transition == "angle" and len(smp.slope) != len(x):
+            x = 0.5 * (x[1:] + x[:-1])
+        out.append(np.abs(x) if smp.side == "approach" else np.abs(x - end))
+    return out
+
+
 def index_value(terms: list[Terms], e: float, d: float) -> float:
     """max over the embankments and samples of |e g_i - d c| [m or rad]."""
     return max((float(np.max(np.abs(e * t.g - d * t.c), initial=0.0)) for t in terms), default=0.0)
@@ -102,6 +154,8 @@ class TransitionCheck:
         value / limit [-].
     critical_embankment : float or None
         Largest embankment amplitude with the rule passing, the pier at its design settlement [m].
+    parts : IndexParts or None
+        The value's parts at its governing bed sample.
     """
 
     line: str
@@ -113,6 +167,7 @@ class TransitionCheck:
     status: str
     utilisation: float
     critical_embankment: float | None
+    parts: IndexParts | None = None
 
     def to_json(self, ar: ActiveRule) -> dict:
         """Display form (the rule's unit)."""
@@ -128,7 +183,19 @@ class TransitionCheck:
             "critical_embankment_settlement_mm": None
             if self.critical_embankment is None
             else to_mm(self.critical_embankment),
+            "parts": None if self.parts is None else _parts_json(self.parts, ar),
         }
+
+
+def _parts_json(p: IndexParts, ar: ActiveRule) -> dict:
+    """:class:`IndexParts` in the rule's unit."""
+    return {
+        "abutment": p.side,
+        "distance_from_face_m": p.distance,
+        "bed": ar.to_unit(p.bed),
+        "deck": ar.to_unit(p.deck),
+        "bed_at_face": ar.to_unit(p.bed_at_face),
+    }
 
 
 def static_transition_checks(rp, ctx, active: list[ActiveRule]) -> list[TransitionCheck]:
@@ -144,13 +211,15 @@ def static_transition_checks(rp, ctx, active: list[ActiveRule]) -> list[Transiti
         for a in active:
             if a.kind != "transition" or not a.rule.applies_to(1.0, rp.project.track.track_type):
                 continue
-            terms = index_terms(a.index_entry.transition, samples, lc.geom.support_x, lc.settlement_shape)
+            kind = a.index_entry.transition
+            terms = index_terms(kind, samples, lc.geom.support_x, lc.settlement_shape)
             value = index_value(terms, bed.design, d)
             o = outcome(a, value, f"line {name}")
             e_crit = critical_amplitude(terms, d, a.limit_si)
+            parts = index_parts(terms, face_distances(kind, samples, lc.geom.end), bed.design, d)
             out.append(
                 TransitionCheck(
-                    name, a.id, a.rule.title, a.rule.unit, a.limit_si, value, o.status, o.utilisation, e_crit
+                    name, a.id, a.rule.title, a.rule.unit, a.limit_si, value, o.status, o.utilisation, e_crit, parts
                 )
             )
     return out
@@ -223,7 +292,7 @@ class TransitionResult:
     not_evaluated : tuple of (str, str)
         Transition rules not evaluated and why.
     rules : dict
-        Rule id -> ActiveRule of the transition rules (not serialised).
+        Rule id -> ActiveRule of the study's rules (for their units; not serialised).
     """
 
     lines: tuple
@@ -240,11 +309,66 @@ class TransitionResult:
         dynamic_fail = self.embankment is not None and any(t.design_failing for t in self.lines)
         return not any(s.status == "fail" for s in self.static) and not dynamic_fail
 
+    @property
+    def evaluated(self) -> tuple[str, ...]:
+        """Ids of the transition rules evaluated (a static check on some line)."""
+        return tuple(dict.fromkeys(s.rule_id for s in self.static))
+
+    @property
+    def non_normative(self) -> tuple[str, ...]:
+        """The evaluated transition rules whose limit is not normative (recalled, no verification record)."""
+        return tuple(r for r in self.evaluated if not self.rules[r].normative)
+
+    def failures(self) -> list[dict]:
+        """Every failing rule of the embankment at its design settlement, value against limit in the rule's unit:
+        the static transition rules, then (with an embankment) the dynamic rule failing on the design-level runs."""
+        out = [
+            {
+                "rule_id": s.rule_id,
+                "kind": "static",
+                "girder": s.line,
+                "case": None,
+                "value": self.rules[s.rule_id].to_unit(s.value),
+                "limit": self.rules[s.rule_id].to_unit(s.limit),
+                "unit": s.unit,
+            }
+            for s in self.static
+            if s.status == "fail"
+        ]
+        for t in self.lines if self.embankment is not None else ():
+            if t.design_failing is None:
+                continue
+            ar = self.rules.get(t.design_failing)
+            known = ar is not None and t.design_failing_value is not None
+            out.append(
+                {
+                    "rule_id": t.design_failing,
+                    "kind": "dynamic",
+                    "girder": t.line,
+                    "case": f"{t.train}, {to_kmh(t.speed):.0f} km/h",
+                    "value": ar.to_unit(t.design_failing_value) if known else None,
+                    "limit": ar.to_unit(t.design_failing_limit) if known else None,
+                    "unit": ar.rule.unit if ar is not None else "",
+                }
+            )
+        return out
+
+    def max_utilisation(self) -> dict | None:
+        """The static transition check of the highest utilisation at the design state (None without one)."""
+        if not self.static:
+            return None
+        s = max(self.static, key=lambda s: s.utilisation)
+        return {"rule_id": s.rule_id, "girder": s.line, "utilisation": s.utilisation}
+
     def to_json(self) -> dict:
         """Display form (no traces)."""
         return {
             "embankment": self.embankment,
             "lines": [t.to_json(with_trace=False) for t in self.lines],
+            "design_failures": self.failures(),
+            "max_utilisation": self.max_utilisation(),
+            "evaluated": list(self.evaluated),
+            "non_normative": list(self.non_normative),
             "static_checks": [s.to_json(self.rules[s.rule_id]) for s in self.static],
             "critical_embankment": None if self.critical is None else self.critical.to_json(),
             "not_evaluated": [{"rule_id": r, "reason": why} for r, why in self.not_evaluated],
@@ -294,11 +418,16 @@ def transition_study(rp, ctx, active, criteria: dict, cache, jobs, scheduler, pr
     done = run_tasks(tasks, cache, jobs, scheduler, progress, stats={})
     lines = [LineTransition.from_json(done[task.key]) for task in tasks]
     static = static_transition_checks(rp, ctx, active)
-    rules = {a.id: a for a in active if a.kind == "transition"}
+    trans = [a.id for a in active if a.kind == "transition"]
     emb = rp.project.track.embankment
-    missing = () if emb is not None else tuple((r, "no [track.embankment] settlement in the project") for r in rules)
+    missing = () if emb is not None else tuple((r, "no [track.embankment] settlement in the project") for r in trans)
     return TransitionResult(
-        tuple(lines), tuple(static), critical_embankment(static, lines), embankment_json(rp, ctx), missing, rules
+        tuple(lines),
+        tuple(static),
+        critical_embankment(static, lines),
+        embankment_json(rp, ctx),
+        missing,
+        {a.id: a for a in active},
     )
 
 

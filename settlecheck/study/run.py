@@ -26,7 +26,7 @@ from settlecheck.results import (
     ExecutionStats,
     StudyResult,
     speed_label,
-    verdict_statement,
+    with_transition,
 )
 from settlecheck.rules.criteria import criteria_for_line
 from settlecheck.rules.evaluate import (
@@ -166,10 +166,8 @@ def run_study(
     )
     transition = transition_study(base.rp, base.ctx, base.active, base.crit, cache, jobs, scheduler, progress)
     if transition is not None and not transition.passed:  # a failing transition rule fails the check
-        fail = dict(status="fail", statement=verdict_statement("fail", False))
-        result = replace(
-            result, design_check=replace(result.design_check, passed=False), verdict=replace(result.verdict, **fail)
-        )
+        result = replace(result, design_check=replace(result.design_check, passed=False))
+    result = replace(result, verdict=with_transition(result.verdict, transition))
     return replace(
         result,
         transition=transition,
