@@ -115,6 +115,22 @@ def _with_embankment(text: str, table: str) -> str:
         ),
         ('[track.embankment]\nshape = "csv"\npath = "bed.csv"\n', "track.embankment.path", "line 3"),
         ('[track.embankment]\nshape = "csv"\npath = "deck.csv"\n', "deck.csv", "no settlement off the bridge"),
+        (
+            '[track.embankment]\nshape = "csv"\npath = "deck.csv"\n',
+            'p.toml: track.embankment.path = "deck.csv"',
+            "x > ",
+        ),
+        (
+            '[track.embankment]\nshape = "csv"\npath = "bed.csv"\nside = "exit"\n',
+            "track.embankment.side",
+            "not used with shape 'csv' (a CSV's chainage says which embankment settles",
+        ),
+        (
+            '[track.embankment]\nshape = "linear"\nsettlement_mm = 12.0\nlength_m = 9.0\n'
+            "settlement_range_mm = [0, 10]\n",
+            "track.embankment.settlement_mm",
+            "value 12 lies outside track.embankment.settlement_range_mm [0.0, 10.0]",
+        ),
     ],
 )
 def test_bad_embankment_input_names_the_key_and_exits_2(tmp_path, table, key, message):
@@ -358,3 +374,13 @@ def test_angle_index_by_hand_for_linear_and_cosine_ramps(kind):
     s_parts = rt.index_parts(s_terms, rt.face_distances("settlement", samples, 3 * span), e, d)
     assert rt.index_value(s_terms, e, d) == pytest.approx(e) and s_parts.deck == 0.0
     assert s_parts.distance == pytest.approx(L)
+
+
+def test_an_embankment_settlement_that_looks_like_metres_is_noted(tmp_path):
+    """4 mm written as 0.004 (metres in a key in millimetres): validate notes it on stderr and goes on."""
+    p = tmp_path / "p.toml"
+    table = '[track.embankment]\nshape = "linear"\nsettlement_mm = 0.004\nlength_m = 20.0\n'
+    p.write_text(_with_embankment((SAMPLES / "transition.toml").read_text(), table))
+    r = CliRunner().invoke(main, ["validate", str(p)])
+    assert r.exit_code == 0, r.output + r.stderr
+    assert "track.embankment.settlement_mm: value 0.004 mm is below 0.1 mm" in r.stderr

@@ -161,8 +161,12 @@ def check_data_files(rp: ResolvedProject) -> None:
     emb = rp.project.track.embankment
     if emb is not None and emb.path is not None:
         read_referenced_csv(rp, "track.embankment.path", emb.path)
-        for ln in rp.lines:  # a settlement off the bridge of every line (embankment.bed_shape names the file)
-            bed_shape(emb, rp.base_dir, line_end(ln.girders, ln.spec.gap))
+        for ln in rp.lines:  # a settlement off the bridge of every line
+            try:
+                bed_shape(emb, rp.base_dir, line_end(ln.girders, ln.spec.gap))
+            except InputError as exc:
+                where = f"{exc.file}: {exc.key}" if exc.key else exc.file
+                raise InputError(rp.file, f'track.embankment.path = "{emb.path}"', f"{where}: {exc.message}") from None
 
 
 def check_design_settlement(rp: ResolvedProject) -> None:

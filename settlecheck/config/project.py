@@ -277,8 +277,11 @@ class EmbankmentSpec:
         choices=("linear", "cosine", "csv"),
         doc="linear or cosine ramp from the abutment over length_m, or a measured CSV (path)",
     )
-    side: str = spec(
-        "side", default="both", choices=("approach", "exit", "both"), doc="embankment(s) that settle (parametric)"
+    side: str | None = spec(
+        "side",
+        default=None,
+        choices=("approach", "exit", "both"),
+        doc="embankment(s) that settle (parametric shapes; default both); a CSV gives both sides by its chainage",
     )
     settlement: float | None = spec(
         "settlement_mm",
@@ -307,9 +310,15 @@ class EmbankmentSpec:
         for name in need:
             if getattr(self, name) is None:
                 raise InputError(file, f"{path}.{keys[name]}", f"missing required key for shape '{self.shape}'")
-        for name in {"path", "settlement", "length"} - set(need):
+        unused = {"path", "settlement", "length"} - set(need) | ({"side"} if self.shape == "csv" else set())
+        for name in sorted(unused):
             if getattr(self, name) is not None:
-                raise InputError(file, f"{path}.{keys[name]}", f"not used with shape '{self.shape}'; remove it")
+                why = " (a CSV's chainage says which embankment settles: x < 0 approach, x > end exit)"
+                raise InputError(
+                    file,
+                    f"{path}.{keys[name]}",
+                    f"not used with shape '{self.shape}'{why if name == 'side' else ''}; remove it",
+                )
         r = self.settlement_range
         if len(r) != 2 or not r[1] > r[0] or r[0] != 0.0:
             raise InputError(
@@ -317,6 +326,13 @@ class EmbankmentSpec:
                 f"{path}.settlement_range_mm",
                 f"value {[v / MM for v in r]} must be [0, max] with max > 0: the boundary table and the critical "
                 "search start at the level embankment",
+            )
+        if self.settlement is not None and self.settlement > r[1]:
+            raise InputError(
+                file,
+                f"{path}.settlement_mm",
+                f"value {self.settlement / MM:g} lies outside {path}.settlement_range_mm {[v / MM for v in r]}; "
+                "allowed: 0 to the range's max (the boundary table and the critical search cover the design level)",
             )
 
 

@@ -60,7 +60,7 @@ def bed_shape(spec, base_dir, line_end: float) -> BedShape:
         From the CSV reader (naming the file and line); or a CSV without a point off the bridge or with no
         settlement (naming the file).
     """
-    sides = ("approach", "exit") if spec.side == "both" else (spec.side,)
+    sides = ("approach", "exit") if spec.side in (None, "both") else (spec.side,)
     if spec.shape != "csv":
         return BedShape(spec.shape, sides, spec.settlement, spec.length)
     path = base_dir / spec.path

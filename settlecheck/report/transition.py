@@ -42,6 +42,30 @@ def _row(r) -> dict:
     return out
 
 
+def track_type_note(rp) -> str | None:
+    """Which track type governs the rules when a section's stack is ballasted under a ballastless track type (None
+    otherwise): the project's ``[track] track_type`` selects every rule, the transition rules included."""
+    track = rp.project.track
+    if track.track_type != "ballastless" or not track.sections:
+        return None
+    ballasted = [
+        (sec, st)
+        for sec, st in zip(track.sections, rp.stacks, strict=False)
+        if any(layer.name.lower() == "ballast" for layer in st.layers)
+    ]
+    if not ballasted:
+        return None
+    where = " and ".join(dict.fromkeys(sec.region or "a chainage" for sec, _ in ballasted))
+    stacks = ", ".join(dict.fromkeys(st.id for _, st in ballasted))
+    return (
+        f"Track type: the project's track type, ballastless, selects every rule of this study, the pier rules and "
+        f"the transition rules alike (the rules for ballastless track). The {where} section(s) carry a ballasted "
+        f"support stack ({stacks}): its layers give the support stiffness and damping of the track on the "
+        "embankment, while the limits applied there are those for ballastless track (the stricter ones), not those "
+        "for a ballasted approach."
+    )
+
+
 def transition_section(num, study) -> dict | None:
     """Figures, tables and text data of the transition part of the history section (None without sections)."""
     tr = getattr(study, "transition", None)
@@ -68,16 +92,17 @@ def transition_section(num, study) -> dict | None:
         f"Extremes of the first car at each track-section boundary (within ±{WINDOW:g} m) at {LEVELS} or more "
         "settlement levels: with the stiffness step, over the plain stretch "
         f"{WINDOW:g}–{2 * WINDOW:g} m before it, and on the baseline without the step (the stack the train comes "
-        "from at every rail seat, the same excitation); worst over the study's realizations. From results.json "
-        "transition.",
+        "from at every rail seat, the same excitation); worst over the study's realizations.",
         "history",
     )
-    static = num.table(
-        "transition_static",
-        "Static transition rules at the design state and the critical embankment settlement of each "
-        "(the pier pattern at its design settlement).",
-        "history",
-    )
+    static = None
+    if tr.static:
+        static = num.table(
+            "transition_static",
+            "Static transition rules at the design state and the critical embankment settlement of each "
+            "(the pier pattern at its design settlement).",
+            "history",
+        )
     return {
         "figure": figure,
         "table": table,
@@ -88,6 +113,7 @@ def transition_section(num, study) -> dict | None:
         "zone": lt.zone,
         "p0_kN": h["p0_kN"],
         "result": tr.to_json(),
+        "track_type_note": track_type_note(study.context.rp),
     }
 
 

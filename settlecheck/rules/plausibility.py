@@ -3,8 +3,9 @@
 The notes do not stop a study (the value may be meant); ``validate``, ``run``, ``report`` and ``check`` print
 them on stderr before the first simulation. Two kinds:
 
-* settlements given in metres in a key in millimetres: a design settlement, a settlement range or a settlement
-  profile whose largest non-zero magnitude is below :data:`SMALL_SETTLEMENT_MM` (0.025 instead of 25 mm);
+* settlements given in metres in a key in millimetres: a design settlement (of the piers or the embankment), a
+  settlement range or a settlement profile whose largest non-zero magnitude is below :data:`SMALL_SETTLEMENT_MM`
+  (0.025 instead of 25 mm);
 * a limit override far from the rule's own limit: a ratio outside 1 / :data:`OVERRIDE_RATIO` ..
   :data:`OVERRIDE_RATIO` (1.3 on a rule in g, meant in m/s^2, is 10 times the TB 10621 limit 0.13 g).
 """
@@ -50,6 +51,12 @@ def settlement_notes(rp) -> list[str]:
             peak = max(abs(s) for s in ln.settlement_profile)
             if 0 < peak < small:
                 note(f"line[{i}].settlement_profile_mm", peak)
+    emb = rp.project.track.embankment
+    if emb is not None:
+        if emb.settlement is not None and 0 < emb.settlement < small:
+            note("track.embankment.settlement_mm", emb.settlement)
+        if 0 < emb.settlement_range[1] < small:
+            note("track.embankment.settlement_range_mm[1]", emb.settlement_range[1])
     return out
 
 
