@@ -7,7 +7,7 @@ from __future__ import annotations
 from settlecheck.analysis.transition import LEVELS, WINDOW
 from settlecheck.report import figures
 from settlecheck.results import failure_text
-from settlecheck.units import to_kmh, to_kn, to_mm, to_mn_per_m
+from settlecheck.units import to_g, to_kmh, to_kn, to_mm, to_mn_per_m
 
 
 def trace_figure_data(lt) -> dict:
@@ -25,8 +25,24 @@ def trace_figure_data(lt) -> dict:
     }
 
 
-def _row(r) -> dict:
-    """One row of the boundary table (display units)."""
+def table_limits(tr, speed: float, track_type: str) -> dict:
+    """The dynamic rules the boundary table's car-body and unloading columns are compared with (by their
+    catalogue entry: the vertical car-body acceleration and the wheel unloading rate), applying at ``speed``
+    [m/s] on ``track_type``: ``{"carbody": ActiveRule, "unloading": ActiveRule}`` (a key absent without one)."""
+    out = {}
+    for a in tr.rules.values():
+        e = getattr(a, "index_entry", None)
+        if a.kind != "dynamic" or e is None or not a.rule.applies_to(speed, track_type):
+            continue
+        if e.screening == "carbody" and e.channel == "carbody_acc":
+            out.setdefault("carbody", a)
+        elif e.screening == "unloading":
+            out.setdefault("unloading", a)
+    return out
+
+
+def _row(r, limits: dict) -> dict:
+    """One row of the boundary table (display units), the car body also in g, each against its rule's limit."""
     b = r.boundary
     out = {
         "x_m": b.x,
@@ -37,8 +53,20 @@ def _row(r) -> dict:
         "pier_mm": to_mm(r.pier),
         "embankment_mm": to_mm(r.embankment),
     }
+    cb, un = limits.get("carbody"), limits.get("unloading")
     for key, ex in r.extremes().items():
         out[key] = None if ex is None else ex.to_json()
+        if ex is None:
+            continue
+        over = []
+        out[key]["carbody_g"] = to_g(ex.carbody_acc)
+        if cb is not None:
+            out[key]["carbody_utilisation"] = ex.carbody_acc / cb.limit_si
+            over += [cb.id] if ex.carbody_acc > cb.limit_si else []
+        if un is not None:
+            out[key]["unloading_utilisation"] = ex.unloading / un.limit_si
+            over += [un.id] if ex.unloading > un.limit_si else []
+        out[key]["over"] = over
     return out
 
 
@@ -73,6 +101,7 @@ def transition_section(num, study) -> dict | None:
         return None
     lt = tr.lines[0]
     h = trace_figure_data(lt)
+    limits = table_limits(tr, lt.speed, study.context.rp.project.track.track_type)
     emb = tr.embankment
     design = study.design_check.design_settlement or 0.0
     state = f"pier settlement {to_mm(design):.4g} mm" + (
@@ -107,13 +136,17 @@ def transition_section(num, study) -> dict | None:
         "figure": figure,
         "table": table,
         "static_table": static,
-        "rows": [_row(r) for t in tr.lines for r in t.rows],
+        "rows": [_row(r, limits) for t in tr.lines for r in t.rows],
+        "limits": {
+            k: {"rule_id": a.id, "limit": a.to_unit(a.limit_si), "unit": a.rule.unit} for k, a in limits.items()
+        },
         "lines": [t.to_json(with_trace=False) for t in tr.lines],
         "boundaries": h["boundaries"],
         "zone": lt.zone,
         "p0_kN": h["p0_kN"],
         "result": tr.to_json(),
         "track_type_note": track_type_note(study.context.rp),
+        "window_m": WINDOW,
     }
 
 
