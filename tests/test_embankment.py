@@ -384,3 +384,29 @@ def test_an_embankment_settlement_that_looks_like_metres_is_noted(tmp_path):
     r = CliRunner().invoke(main, ["validate", str(p)])
     assert r.exit_code == 0, r.output + r.stderr
     assert "track.embankment.settlement_mm: value 0.004 mm is below 0.1 mm" in r.stderr
+
+
+def test_page_one_states_a_passing_embankment_and_lists_the_unevaluated_transition_rules():
+    """The verdict notes of the embankment: when it passes, its critical settlement, design and utilisation (not a
+    blocking note); without [track.embankment], each transition rule as not evaluated with its reason."""
+    from types import SimpleNamespace
+
+    from settlecheck.results import transition_notes
+    from settlecheck.rules.transition import CriticalEmbankment, TransitionCheck, TransitionResult
+
+    rule = SimpleNamespace(normative=False, to_unit=lambda v: v * 1e3, rule=SimpleNamespace(title="diff", unit="mm"))
+    check = TransitionCheck("32 m", "R.DIFF", "diff", "mm", 5e-3, 4e-3, "pass", 0.8, 5e-3)
+    emb = {"shape": "cosine", "design_settlement_mm": 4.0}
+    critical = CriticalEmbankment(5e-3, "R.DIFF", "static", "32 m", None)
+    tr = TransitionResult((), (check,), critical, emb, (), {"R.DIFF": rule})
+    (note,) = transition_notes(tr, True)
+    assert note.kind == "embankment" and not note.blocks_compliance
+    assert "critical settlement 5.00 mm (R.DIFF, static), design 4.00 mm, highest utilisation 0.80 (R.DIFF), PASS" in (
+        note.text
+    )
+    assert tr.evaluated == tr.non_normative == ("R.DIFF",)
+    missing = TransitionResult((), (), None, None, (("R.DIFF", "no [track.embankment] settlement"),), {"R.DIFF": rule})
+    (note,) = transition_notes(missing, True)
+    assert (
+        note.kind == "not-evaluated" and note.text == "R.DIFF (diff): not evaluated - no [track.embankment] settlement"
+    )
