@@ -222,7 +222,8 @@ def schema(output):
 @main.group(invoke_without_command=True)
 @click.pass_context
 def library(ctx):
-    """List the component library (vehicles, rails, fasteners, girders, spectra) with provenance."""
+    """List the component library (vehicles, rails, fasteners, girders, spectra, support stacks, wheel and rail
+    profiles, spatial vehicles) with provenance."""
     if ctx.invoked_subcommand is not None:
         return
     from settlecheck.config import library as lib

@@ -54,6 +54,16 @@ def _ident(s, separators="."):
     return out
 
 
+def _prose(s):
+    """Rule-file text for a report reader: ``permille`` -> ‰, ``<=`` / ``>=`` -> ≤ / ≥, and no pointer into the
+    repository's documentation (``(docs/....md)``), which a report reader does not have."""
+    if s is None:
+        return s
+    out = re.sub(r"\s*\(docs/[\w./-]+\.md\)", "", str(s))
+    out = re.sub(r"(?<=\d) ?permille\b", " ‰", out).replace("permille", "‰")
+    return out.replace("<=", "≤").replace(">=", "≥")
+
+
 def environment() -> jinja2.Environment:
     """The jinja2 environment: templates from the package data, autoescape, formatting filters."""
     env = jinja2.Environment(
@@ -66,6 +76,7 @@ def environment() -> jinja2.Environment:
     env.filters.update(
         num=_num,
         ident=_ident,
+        prose=_prose,
         mm=_mm,
         status=_status,
         kmh=_kmh,
