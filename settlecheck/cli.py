@@ -262,18 +262,19 @@ def library_show(name):
     raise InputError("<library>", name, "no such data set; see 'settlecheck library'")
 
 
-def _print_transition(tr: dict | None, rows: bool = True) -> None:
-    """The embankment at the abutments: with ``rows`` its static transition rules (the columns of ``check``), then
-    every rule failing at its design settlement with value and limit and the critical embankment settlement
-    (nothing without an embankment-abutment transition)."""
+def _print_transition(tr: dict | None, design_mm: float | None = None) -> None:
+    """The embankment at the abutments: its static transition rules (the columns of ``check``), every rule failing
+    at its design settlement with value and limit, and the critical embankment settlement, the piers at their
+    design settlement ``design_mm`` (nothing without an embankment-abutment transition)."""
     from settlecheck.report.transition import failure_text
 
     if not tr:
         return
     emb = tr.get("embankment")
-    if rows and tr["static_checks"]:
+    if tr["static_checks"]:
         at = f" {emb['design_settlement_mm']:.2f} mm" if emb else ""
-        click.echo(f"embankment at the abutments, at its design settlement{at} (the piers at theirs):")
+        piers = f" {design_mm:.2f} mm" if design_mm is not None else ""
+        click.echo(f"embankment at the abutments, at its design settlement{at} (the piers at theirs{piers}):")
         for s in tr["static_checks"]:
             click.echo(
                 f"{'transition':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
@@ -947,7 +948,7 @@ def report(project, outdir, pdf, jobs, scheduler, connect_timeout, force, no_cac
     written = api.write_report(study, outdir, pdf=pdf)
     res = study.to_json()
     _print_governing(res)
-    _print_transition(res.get("transition"))
+    _print_transition(res.get("transition"), res["design_check"]["design_settlement_mm"])
     _print_verdict(res)
     click.echo(f"wrote {written.html} and {written.results}")
     if written.pdf_note:
@@ -1005,7 +1006,7 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
                     f"{'static':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
                     f"{s['limit']:9.4g} {_unit(s.get('unit', '')):>5s} {s['utilisation']:6.3f}  {s['status'].upper()}"
                 )
-    _print_transition(res.get("transition"))
+    _print_transition(res.get("transition"), dc["design_settlement_mm"])
     if dc["target_threshold_mm"] is not None:
         click.echo(f"target threshold {dc['target_threshold_mm']:.2f} mm: {'PASS' if dc['target_pass'] else 'FAIL'}")
     for v in res["validity"]:
