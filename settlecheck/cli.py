@@ -1014,6 +1014,9 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
             click.echo(f"FAIL: {v['case']}: {v['detail']}")
     _print_verdict(res)
     statement = (res.get("verdict") or {}).get("statement") or ("PASS" if verdict.passed else "FAIL")
+    if (res.get("transition") or {}).get("design_failures"):
+        piers = (res.get("verdict") or {}).get("pier_status")
+        statement += " — the embankment at the abutments" + (f" (the piers {piers} on their own)" if piers else "")
     click.echo("RESULT: " + statement)
     sys.exit(EXIT_PASS if verdict.passed else EXIT_RULE_FAILS)
 

@@ -22,7 +22,9 @@ def _transition_cases(suite, tr: dict) -> tuple[int, int]:
         if s["status"] == "fail":
             fail += 1
             ET.SubElement(
-                case, "failure", message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}"
+                case,
+                "failure",
+                message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}{_unit(s['unit'])}",
             )
     dynamic = {(f["girder"], f["case"]): f for f in tr.get("design_failures", []) if f["kind"] == "dynamic"}
     for t in tr.get("lines", []) if tr.get("embankment") else []:
@@ -66,7 +68,9 @@ def junit_xml(results: dict) -> str:
         if s["status"] == "fail":
             fail += 1
             ET.SubElement(
-                case, "failure", message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}"
+                case,
+                "failure",
+                message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}{_unit(s['unit'])}",
             )
     t_n, t_fail = _transition_cases(suite, results.get("transition") or {})
     n, fail = n + t_n, fail + t_fail
