@@ -250,7 +250,9 @@ def test_embankment_sample_check_fails_on_the_transition_rule_with_exit_1_and_ju
     (note,) = [n for n in vd["notes"] if n["kind"] == "embankment-fail"]
     assert failing in note["text"] and "the pier verdict is computed without the embankment settlement" in note["text"]
     assert {"CN.TB10621.TRANS_DIFF_SLAB", "CN.TB10621.TRANS_ANGLE_SLAB"} <= set(vd["non_normative"])
-    assert len(vd["evaluated"]) == len(vd["non_normative"]) == 9
+    n = len(vd["evaluated"])  # every limit of the sample is recalled: the count names all, the transition ones too
+    assert len(vd["non_normative"]) == n and {"CN.TB10621.TRANS_DIFF_SLAB"} <= set(vd["evaluated"])
+    assert any(x["text"].startswith(f"{n} of {n} evaluated rules") for x in vd["notes"] if x["kind"] == "non-normative")
     from settlecheck.report.conclusions import conclusions
 
     text = " ".join(conclusions(res, [])["conclusions"])
@@ -410,3 +412,28 @@ def test_page_one_states_a_passing_embankment_and_lists_the_unevaluated_transiti
     assert (
         note.kind == "not-evaluated" and note.text == "R.DIFF (diff): not evaluated - no [track.embankment] settlement"
     )
+
+
+def test_boundary_table_rows_give_the_car_body_in_g_against_the_rules_and_mark_rows_over_a_limit():
+    """A row's car body in g with its utilisation against the car-body rule, the unloading rate against its rule;
+    a row over either limit names the rule (the table marks it)."""
+    from types import SimpleNamespace
+
+    from settlecheck.analysis.transition import Extremes
+    from settlecheck.report.transition import _row
+
+    g = 9.81
+    cb = SimpleNamespace(id="R.CB", limit_si=0.13 * g)
+    un = SimpleNamespace(id="R.DPP", limit_si=0.6)
+    at = Extremes(80e3, 50e3, 1.2, 0.2, 0.2 * g, 1e-3)  # car body 0.2 g > 0.13 g
+    base = Extremes(75e3, 55e3, 1.1, 0.7, 0.05 * g, 1e-3)  # unloading 0.7 > 0.6
+    b = SimpleNamespace(x=0.0, from_stack="a", to_stack="b", from_stiffness=28e6, to_stiffness=42e6)
+    r = SimpleNamespace(
+        boundary=b, pier=2e-3, embankment=4e-3, extremes=lambda: {"at": at, "baseline": base, "before": None}
+    )
+    row = _row(r, {"carbody": cb, "unloading": un})
+    assert row["at"]["carbody_g"] == pytest.approx(0.2, rel=1e-3)
+    assert row["at"]["carbody_utilisation"] == pytest.approx(0.2 / 0.13, rel=1e-3) and row["at"]["over"] == ["R.CB"]
+    assert row["baseline"]["unloading_utilisation"] == pytest.approx(0.7 / 0.6) and row["baseline"]["over"] == ["R.DPP"]
+    assert row["before"] is None
+    assert _row(r, {})["at"]["over"] == []
