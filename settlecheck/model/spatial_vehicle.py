@@ -139,6 +139,109 @@ def _point(n: int, body: int, direction: str, s: float, e: float, h: float, *, w
     return r
 
 
+def _primary_elements(connect, car: CarData, sp: SpatialCarData, j: int, bogie: int, offsets, r0: float) -> None:
+    """The primary suspension and axle-box arms of bogie ``j`` (front and rear axle, both sides), in the order the
+    assembly sums them."""
+    xb = offsets[bogie]
+    for i in range(2):
+        ws = WS1 + 2 * j + i
+        sa = 1.0 if i == 0 else -1.0  # front / rear axle of the bogie
+        xa = offsets[ws]
+        for side in (1.0, -1.0):
+            e = side * sp.primary_half_span
+            tag = f"b{j + 1}a{i + 1}{'L' if side > 0 else 'R'}"
+            hp = sp.primary_height
+            connect(f"primary x {tag}", "x", bogie, ws, xa, e, hp, r0, sp.primary_stiffness_x, 0.0)
+            connect(f"primary y {tag}", "y", bogie, ws, xa, e, hp, r0, sp.primary_stiffness_y, 0.0)
+            connect(
+                f"primary z {tag}",
+                "z",
+                bogie,
+                ws,
+                xa,
+                e,
+                hp,
+                r0,
+                car.primary_stiffness,
+                sp.primary_damping_z_parallel,
+            )
+            xn = xb + sa * sp.arm_offset
+            connect(f"arm x {tag}", "x", bogie, ws, xn, e, sp.arm_height, sp.arm_height, sp.arm_stiffness_x, 0.0)
+            connect(f"arm y {tag}", "y", bogie, ws, xn, e, sp.arm_height, sp.arm_height, sp.arm_stiffness_y, 0.0)
+            if sp.primary_damper > 0:
+                xd = xb + sa * sp.primary_damper_offset
+                connect(
+                    f"primary damper {tag}",
+                    "z",
+                    bogie,
+                    ws,
+                    xd,
+                    e,
+                    hp,
+                    r0,
+                    0.0,
+                    sp.primary_damper,
+                    sp.primary_damper_joint,
+                )
+
+
+def _secondary_elements(connect, car: CarData, sp: SpatialCarData, j: int, bogie: int, offsets, heights) -> None:
+    """The secondary suspension of bogie ``j``: air springs, lateral and anti-yaw dampers, anti-roll bar and
+    traction rod, in the order the assembly sums them."""
+    xb = offsets[bogie]
+    for side in (1.0, -1.0):
+        tag = f"b{j + 1}{'L' if side > 0 else 'R'}"
+        e2 = side * sp.secondary_half_span
+        hu, hl = sp.secondary_height_upper, sp.secondary_height_lower
+        connect(f"air spring x {tag}", "x", CAR, bogie, xb, e2, hu, hl, sp.secondary_stiffness_x, 0.0)
+        connect(f"air spring y {tag}", "y", CAR, bogie, xb, e2, hu, hl, sp.secondary_stiffness_y, 0.0)
+        connect(f"air spring z {tag}", "z", CAR, bogie, xb, e2, hu, hl, car.secondary_stiffness, car.secondary_damping)
+        if sp.lateral_damper > 0:
+            # two per bogie at +-offset, anti-symmetric between the bogies
+            xd = xb + side * (1.0 if j == 0 else -1.0) * sp.lateral_damper_offset
+            connect(
+                f"lateral damper {tag}",
+                "y",
+                CAR,
+                bogie,
+                xd,
+                e2,
+                sp.lateral_damper_height_body,
+                sp.lateral_damper_height_frame,
+                0.0,
+                sp.lateral_damper,
+                sp.lateral_damper_joint,
+            )
+        if sp.yaw_damper > 0:
+            e3 = side * sp.yaw_damper_half_span
+            hy = sp.yaw_damper_height
+            connect(f"anti-yaw damper {tag}", "x", CAR, bogie, xb, e3, hy, hy, 0.0, sp.yaw_damper, sp.yaw_damper_joint)
+    connect(
+        f"anti-roll bar b{j + 1}",
+        "roll",
+        CAR,
+        bogie,
+        xb,
+        0.0,
+        heights[CAR],
+        heights[bogie],
+        sp.anti_roll_stiffness,
+        0.0,
+    )
+    connect(
+        f"traction rod b{j + 1}",
+        "x",
+        CAR,
+        bogie,
+        xb,
+        0.0,
+        sp.traction_rod_height_body,
+        sp.traction_rod_height_frame,
+        sp.traction_rod_stiffness,
+        0.0,
+    )
+
+
 def spatial_car(car: CarData, sp: SpatialCarData) -> SpatialCar:
     """Assemble the 35-DOF car from its vertical data ``car`` and spatial data ``sp``.
 
@@ -166,102 +269,8 @@ def spatial_car(car: CarData, sp: SpatialCarData) -> SpatialCar:
         raw.append((name, direction, b, k, c, joint))
 
     for j, bogie in enumerate((BOGIE1, BOGIE2)):
-        xb = offsets[bogie]
-        for i in range(2):
-            ws = WS1 + 2 * j + i
-            sa = 1.0 if i == 0 else -1.0  # front / rear axle of the bogie
-            xa = offsets[ws]
-            for side in (1.0, -1.0):
-                e = side * sp.primary_half_span
-                tag = f"b{j + 1}a{i + 1}{'L' if side > 0 else 'R'}"
-                hp = sp.primary_height
-                connect(f"primary x {tag}", "x", bogie, ws, xa, e, hp, r0, sp.primary_stiffness_x, 0.0)
-                connect(f"primary y {tag}", "y", bogie, ws, xa, e, hp, r0, sp.primary_stiffness_y, 0.0)
-                connect(
-                    f"primary z {tag}",
-                    "z",
-                    bogie,
-                    ws,
-                    xa,
-                    e,
-                    hp,
-                    r0,
-                    car.primary_stiffness,
-                    sp.primary_damping_z_parallel,
-                )
-                xn = xb + sa * sp.arm_offset
-                connect(f"arm x {tag}", "x", bogie, ws, xn, e, sp.arm_height, sp.arm_height, sp.arm_stiffness_x, 0.0)
-                connect(f"arm y {tag}", "y", bogie, ws, xn, e, sp.arm_height, sp.arm_height, sp.arm_stiffness_y, 0.0)
-                if sp.primary_damper > 0:
-                    xd = xb + sa * sp.primary_damper_offset
-                    connect(
-                        f"primary damper {tag}",
-                        "z",
-                        bogie,
-                        ws,
-                        xd,
-                        e,
-                        hp,
-                        r0,
-                        0.0,
-                        sp.primary_damper,
-                        sp.primary_damper_joint,
-                    )
-        for side in (1.0, -1.0):
-            tag = f"b{j + 1}{'L' if side > 0 else 'R'}"
-            e2 = side * sp.secondary_half_span
-            hu, hl = sp.secondary_height_upper, sp.secondary_height_lower
-            connect(f"air spring x {tag}", "x", CAR, bogie, xb, e2, hu, hl, sp.secondary_stiffness_x, 0.0)
-            connect(f"air spring y {tag}", "y", CAR, bogie, xb, e2, hu, hl, sp.secondary_stiffness_y, 0.0)
-            connect(
-                f"air spring z {tag}", "z", CAR, bogie, xb, e2, hu, hl, car.secondary_stiffness, car.secondary_damping
-            )
-            if sp.lateral_damper > 0:
-                # two per bogie at +-offset, anti-symmetric between the bogies
-                xd = xb + side * (1.0 if j == 0 else -1.0) * sp.lateral_damper_offset
-                connect(
-                    f"lateral damper {tag}",
-                    "y",
-                    CAR,
-                    bogie,
-                    xd,
-                    e2,
-                    sp.lateral_damper_height_body,
-                    sp.lateral_damper_height_frame,
-                    0.0,
-                    sp.lateral_damper,
-                    sp.lateral_damper_joint,
-                )
-            if sp.yaw_damper > 0:
-                e3 = side * sp.yaw_damper_half_span
-                hy = sp.yaw_damper_height
-                connect(
-                    f"anti-yaw damper {tag}", "x", CAR, bogie, xb, e3, hy, hy, 0.0, sp.yaw_damper, sp.yaw_damper_joint
-                )
-        connect(
-            f"anti-roll bar b{j + 1}",
-            "roll",
-            CAR,
-            bogie,
-            xb,
-            0.0,
-            heights[CAR],
-            heights[bogie],
-            sp.anti_roll_stiffness,
-            0.0,
-        )
-        connect(
-            f"traction rod b{j + 1}",
-            "x",
-            CAR,
-            bogie,
-            xb,
-            0.0,
-            sp.traction_rod_height_body,
-            sp.traction_rod_height_frame,
-            sp.traction_rod_stiffness,
-            0.0,
-        )
+        _primary_elements(connect, car, sp, j, bogie, offsets, r0)
+        _secondary_elements(connect, car, sp, j, bogie, offsets, heights)
 
     k_ext = sum(k * np.outer(b, b) for _n, _d, b, k, _c, _j in raw)
     c_ext = sum(c * np.outer(b, b) for _n, _d, b, _k, c, _j in raw)
