@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 
 @dataclass(frozen=True)
@@ -65,6 +64,8 @@ def critical_twist_scale(inp: TwistInput, base: float, limit: float, d_max: floa
         return 0.0
     if not np.any(inp.per_unit) or max_twist(inp, d_max, base) < limit:
         return None
+    import scipy.optimize  # here: validate and simulate import this module and must not load scipy (start-up)
+
     return float(scipy.optimize.brentq(lambda d: max_twist(inp, d, base) - limit, 0.0, d_max, xtol=1e-12))
 
 
