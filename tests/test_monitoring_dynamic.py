@@ -212,6 +212,12 @@ def test_cli_monitor_gate_junit_results_and_resume(trimmed, tmp_path):
     # may need groups of their own
     assert res2["execution"]["groups_from_cache"] >= 6
     assert res2["execution"]["groups"] - res2["execution"]["groups_from_cache"] <= 3
+    # the first gate survey again: every group and every run of the window checks comes from the cache
+    r3 = CliRunner().invoke(main, args)
+    assert r3.exit_code == 1, r3.output
+    ex3 = json.loads((out / "results.json").read_text())["execution"]
+    assert ex3["window_check_runs"] > 0 and ex3["window_check_runs_from_cache"] == ex3["window_check_runs"]
+    assert ex3["groups_from_cache"] == ex3["groups"]
 
 
 def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):
@@ -271,12 +277,13 @@ def test_fastener_adjustment_residual_and_its_dynamic_check(trimmed):
 
 
 def test_window_chosen_by_a_convergence_check(trimmed):
-    """P003 (24 mm): its 2-span window against 3 spans differs by 9 % in the wheel unloading rate (on the 2-span
-    window the train runs onto the bridge one span before the zone), so the window is widened to 3 spans, which
-    agree with 4 (on this short line both are the whole line). P002's 2-span window already starts at the abutment
-    and one span more ahead changes nothing within 1 %: it stays at 2. At a cap of 3 spans P003's check is not
-    converged and says so, naming the pier and the index."""
-    from settlecheck.monitoring.window_check import SmoothRuns, choose_window
+    """P003 (24 mm): the settlement's part of its wheel unloading rate (utilisation with minus without the
+    settlement, on the same window) is 0.258 on the 2-span window and 0.231 on 3 spans (0.027 of the limit, 11 % of
+    the part: on the 2-span window the train runs onto the bridge one span before the zone), so the window is
+    widened to 3 spans, which agree with 4 (on this short line both are the whole line). P002's 2-span window
+    already starts at the abutment and one span more ahead changes nothing: it stays at 2. At a cap of 3 spans
+    P003's check is not converged and says so, naming the pier and the index."""
+    from settlecheck.monitoring.window_check import FLOOR, TOLERANCE, SmoothRuns, choose_window
 
     line = load_line(trimmed)
     s = load_surveys(trimmed.parent / "surveys.csv", line).right[-1]
@@ -284,13 +291,34 @@ def test_window_chosen_by_a_convergence_check(trimmed):
     k = line.index(SETTLED)
     wide = choose_window(runs, "P002-P004", (2, 3, 4), k, "CRH380A", 350 / 3.6, s, "right", 2, 4)
     assert wide.spans == 3 and wide.converged and len(wide.steps) == 2
-    assert wide.steps[0].worst[1] > 0.05 and wide.steps[1].worst[1] <= 0.01
+    first = wide.steps[0]
+    rule = first.worst[0]
+    assert rule.endswith("DPP") and first.worst[1] > 0.05 and first.absolute[rule] > FLOOR
+    # the parts compared are the settlement's: below the utilisation with the settlement (the bridge's own response
+    # and the train's run onto the window are taken out)
+    assert all(first.narrow[r] < first.total_narrow[r] for r in first.narrow)
+    assert max(wide.steps[1].absolute.values()) <= max(FLOOR, TOLERANCE * max(wide.steps[1].wide.values()))
     stay = choose_window(runs, "P002", (2,), line.index("P002"), "CRH380A", 350 / 3.6, s, "right", 2, 4)
     assert stay.spans == 2 and stay.converged and len(stay.steps) == 1
     capped = choose_window(runs, "P003", (3,), k, "CRH380A", 350 / 3.6, s, "right", 2, 3)
     assert capped.converged is False and capped.spans == 3
     assert "NOT CONVERGED" in capped.text() and SETTLED in capped.text() and capped.difference[0] in capped.text()
     assert capped.to_json()["converged"] is False and capped.to_json()["window_spans"] == 3
+
+
+def test_window_agreement_relative_or_below_the_floor():
+    """Consecutive windows agree when the settlement's parts differ by at most 1 % of the part or 0.01 of the
+    limit: a small part may differ by half of itself, a large part by no more than 1 % of itself."""
+    from settlecheck.monitoring.window_check import WindowStep
+
+    small = WindowStep(2, {"r": 0.004}, {"r": 0.009})  # 0.005 of the limit, 56 % of the part
+    assert small.converged and small.worst == ("r", pytest.approx(0.5 / 0.9))
+    assert not WindowStep(2, {"r": 0.004}, {"r": 0.025}).converged  # 0.021 of the limit
+    assert WindowStep(2, {"r": 0.500}, {"r": 0.508}).converged  # 0.008 of the limit, 1.6 % of the part
+    assert not WindowStep(2, {"r": 2.00}, {"r": 2.03}).converged  # 1.5 % of the part, above the floor
+    # the rule furthest from agreement is named, not the one of largest relative difference
+    two = WindowStep(2, {"a": 0.004, "b": 0.30}, {"a": 0.009, "b": 0.33})
+    assert not two.converged and two.worst[0] == "b"
 
 
 def test_cli_monitor_bad_input_exits_2(trimmed, tmp_path):

@@ -46,7 +46,7 @@ from settlecheck.monitoring.lines import MonitoredLine, k_chainage, load_line
 from settlecheck.monitoring.screening import LineScreening, location_windows, screen_line
 from settlecheck.monitoring.static import static_rules
 from settlecheck.monitoring.surveys import SurveyTable, load_surveys
-from settlecheck.monitoring.window_check import SmoothRuns, WindowChoice, choose_window
+from settlecheck.monitoring.window_check import CheckRequest, SmoothRuns, WindowChoice, choose_windows
 from settlecheck.rules.evaluate import STATUS_FAIL, STATUS_PASS
 from settlecheck.units import to_kmh
 
@@ -494,6 +494,7 @@ class _Groups:
         self.jobs, self.scheduler, self.progress, self.stats = jobs, scheduler, progress, stats
         self.ctx = ctx
         self.known: set[str] = set()
+        self.screened: dict = {}
 
     def rebind(self, setup, ctx) -> None:
         """Serve the groups of another setup of the same line (wider windows); known groups stay known."""
@@ -569,6 +570,26 @@ def _window_settlements(setup: dyn.DynamicSetup, surveys: SurveyTable, ks: np.nd
     return np.transpose(rails[:, :, cols], (0, 2, 1, 3))
 
 
+def _screened(setup, surveys, groups: _Groups, ctx, t, train, speed, c, ks, loaded: dict) -> tuple[np.ndarray, float]:
+    """Screened utilisation of rule ``c`` of the locations ``ks`` of window type ``t`` [-], shape (n_surveys,
+    len(ks), 2 rails), and that of the window type without settlement; kept in ``groups`` under the group's key and
+    the locations, so a later pass does not screen again the locations whose window did not change."""
+    memo = (groups.key(t, train, speed), c.id, ks.tobytes())
+    if memo not in groups.screened:
+        name = setup.type_names[t]
+        if t not in loaded:  # one load of the group for all its rules
+            loaded.clear()
+            loaded[t] = groups.get(t, train, speed)
+        ur = loaded[t]
+        zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
+        S = _window_settlements(setup, surveys, ks, setup.n_window_supports[t])
+        flat = S.reshape(-1, S.shape[-1])
+        v = dyn.screen_values(c, ur, zone, flat).max(axis=0).reshape(surveys.n_surveys, len(ks), 2) / c.limit_si
+        b = float(dyn.screen_values(c, ur, zone, np.zeros((1, S.shape[-1]))).max() / c.limit_si)
+        groups.screened[memo] = (v, b)
+    return groups.screened[memo]
+
+
 def _screen_dynamic(setup, surveys, groups: _Groups, ctx) -> tuple[list[RuleValues], dict]:
     """Screened utilisation of every rule, train and speed for every survey and location."""
     n_s, n_k = surveys.n_surveys, len(setup.type_index)
@@ -583,24 +604,18 @@ def _screen_dynamic(setup, surveys, groups: _Groups, ctx) -> tuple[list[RuleValu
             base: dict[str, np.ndarray] = {}
             best = np.full((n_s, n_k), -np.inf)
             rail = np.zeros((n_s, n_k), dtype=int)
+            loaded: dict = {}
             for t, name in enumerate(setup.type_names):
                 ks = np.nonzero(setup.type_index == t)[0]
                 crit = [c for c in dyn.criteria_of(setup, ctx, name) if c.applies(speed, track_type)]
                 if not crit:
                     continue
-                ur = groups.get(t, train, speed)
-                zone = dyn.location_zone(ctx.lines[name], setup.pier_position[t])
-                S = _window_settlements(setup, surveys, ks, setup.n_window_supports[t])
-                flat = S.reshape(-1, S.shape[-1])
                 for c in crit:
                     limits[c.id] = (c.active.rule.title, c.limit_si, c.active.rule.unit)
-                    v = dyn.screen_values(c, ur, zone, flat).max(axis=0).reshape(n_s, len(ks), 2) / c.limit_si
+                    v, b = _screened(setup, surveys, groups, ctx, t, train, speed, c, ks, loaded)
                     u = util.setdefault(c.id, np.full((n_s, n_k), np.nan))
                     u[:, ks] = v.max(axis=2)
-                    zero = np.zeros((1, S.shape[-1]))
-                    base.setdefault(c.id, np.full(n_k, np.nan))[ks] = (
-                        dyn.screen_values(c, ur, zone, zero).max() / c.limit_si
-                    )
+                    base.setdefault(c.id, np.full(n_k, np.nan))[ks] = b
                     better = v.max(axis=2) > best[:, ks]
                     rail[:, ks] = np.where(better, v.argmax(axis=2), rail[:, ks])
                     best[:, ks] = np.maximum(best[:, ks], v.max(axis=2))
@@ -794,7 +809,7 @@ def run_monitoring(
             if address is not None or (scheduler is None and c.scheduler is not None):
                 scheduler = stack.enter_context(scheduler_session(setup.rp, address))
             spans = np.full(line.n_supports, mon.window_spans)
-            runs = SmoothRuns(line)
+            runs = SmoothRuns(line, cache, jobs, scheduler, progress, stats)
             chosen: dict[str, WindowChoice] = {}
             groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats, ctx)
             while True:  # the windows only widen, up to [monitor] window_max_spans: the loop ends
@@ -841,6 +856,8 @@ def run_monitoring(
         "groups": stats.get("groups", 0),
         "groups_from_cache": stats.get("groups_from_cache", 0),
         "window_passes": stats.get("window_passes", 1 if setup is not None else 0),
+        "window_check_runs": stats.get("window_check_runs", 0),
+        "window_check_runs_from_cache": stats.get("window_check_runs_from_cache", 0),
     }
     return MonitoringResult(
         line, surveys, static, j, tuple(dyn_values), limits, verification, restrictions, verdicts, inputs, seeds,
@@ -875,7 +892,7 @@ def _window_choices(line, setup, surveys, j, dyn_values, spots, runs: SmoothRuns
         if not any(k_max in ks for _, ks in scopes):
             scopes.append(("line", (k_max,)))
     mon = setup.monitor
-    out = []
+    requests = []
     for label, ks in scopes:
         best = _settlement_part(dyn_values, j, ks)
         if best is None:
@@ -883,10 +900,10 @@ def _window_choices(line, setup, surveys, j, dyn_values, spots, runs: SmoothRuns
         _part, k, d = best
         rail = ("left", "right")[int(d.rail[j, k])]
         table = surveys.left if rail == "left" else surveys.right
-        out.append(
-            choose_window(runs, label, ks, k, d.train, d.speed, table[j], rail, mon.window_spans, mon.window_max_spans)
+        requests.append(
+            CheckRequest(label, ks, k, d.train, d.speed, table[j], rail, mon.window_spans, mon.window_max_spans)
         )
-    return tuple(out)
+    return choose_windows(runs, requests)
 
 
 def _dynamic_failures(dyn_values: list[RuleValues], j: int) -> dict[int, list[str]]:
