@@ -729,6 +729,76 @@ def _restrictions(
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class _Gate:
+    """What every screening pass of a gate reads: the line, its surveys, the gate survey index, the static screening
+    and its rules, the monitoring settings and whether a static limit fails at the gate."""
+
+    line: object
+    surveys: object
+    j: int
+    static: object
+    sets: object
+    overrides: object
+    mon: object
+    static_fail: bool
+
+
+def _dynamic_passes(gate: _Gate, setup, ctx, cache, scratch, jobs, scheduler, progress, stats: dict) -> tuple:
+    """Screen, verify, assess and choose the windows until no window widens (the windows only widen, up to
+    ``[monitor] window_max_spans``, so the loop ends).
+
+    Returns
+    -------
+    tuple
+        (setup, rule values, limits, verification, restrictions, assessment, window choices, window spans per
+        support, screening time [s]) of the last pass.
+    """
+    line, surveys, j, static, sets, overrides, mon, static_fail = (
+        gate.line, gate.surveys, gate.j, gate.static, gate.sets, gate.overrides, gate.mon, gate.static_fail
+    )  # fmt: skip
+    t_screen = 0.0
+    verification: tuple = ()
+    spans = np.full(line.n_supports, mon.window_spans)
+    runs = SmoothRuns(line, cache, jobs, scheduler, progress, stats)
+    chosen: dict[str, WindowChoice] = {}
+    groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats, ctx)
+    while True:  # the windows only widen, up to [monitor] window_max_spans: the loop ends
+        t0 = time.perf_counter()
+        dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
+        t_screen += time.perf_counter() - t0
+        if mon.verify:
+            verification = _verify(
+                setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats,
+                mon.verify_margin, mon.verify_worst,
+            )  # fmt: skip
+        restrictions = _restrictions(
+            setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler,
+            progress, stats,
+        )  # fmt: skip
+        dctx = DynamicContext(setup, ctx, cache, jobs, scheduler, progress, stats)
+        assessment = _assess(line, surveys, static, j, sets, overrides, mon, dyn_values, restrictions, dctx)
+        # per scope the check that asked for the widest window so far (a later pass may check another
+        # support of a hot spot, whose window is already wider)
+        for ch in _window_choices(line, setup, surveys, j, dyn_values, assessment.spots, runs):
+            if ch.scope not in chosen or ch.spans > chosen[ch.scope].spans:
+                chosen[ch.scope] = ch
+        choices = tuple(chosen.values())
+        wider = spans.copy()
+        for ch in choices:
+            idx = list(ch.supports)
+            wider[idx] = np.maximum(wider[idx], ch.spans)
+        if np.array_equal(wider, spans):
+            break
+        spans = wider
+        stats["window_passes"] = stats.get("window_passes", 1) + 1
+        setup = dyn.load_dynamic(line, location_windows(line, spans))
+        ctx = context_for(setup.rp)
+        WORKER_CONTEXTS.put(ctx)
+        groups.rebind(setup, ctx)
+    return setup, dyn_values, limits, verification, restrictions, assessment, choices, spans, t_screen
+
+
 def run_monitoring(
     line_path: str | Path,
     surveys_path: str | Path | None = None,
@@ -808,43 +878,9 @@ def run_monitoring(
             stack.callback(shutil.rmtree, scratch, ignore_errors=True)
             if address is not None or (scheduler is None and c.scheduler is not None):
                 scheduler = stack.enter_context(scheduler_session(setup.rp, address))
-            spans = np.full(line.n_supports, mon.window_spans)
-            runs = SmoothRuns(line, cache, jobs, scheduler, progress, stats)
-            chosen: dict[str, WindowChoice] = {}
-            groups = _Groups(setup, cache, scratch, jobs, scheduler, progress, stats, ctx)
-            while True:  # the windows only widen, up to [monitor] window_max_spans: the loop ends
-                t0 = time.perf_counter()
-                dyn_values, limits = _screen_dynamic(setup, surveys, groups, ctx)
-                t_screen += time.perf_counter() - t0
-                if mon.verify:
-                    verification = _verify(
-                        setup, surveys, j, dyn_values, groups, ctx, cache, jobs, scheduler, progress, stats,
-                        mon.verify_margin, mon.verify_worst,
-                    )  # fmt: skip
-                restrictions = _restrictions(
-                    setup, surveys, j, dyn_values, static_fail, line.chainages, groups, ctx, cache, jobs, scheduler,
-                    progress, stats,
-                )  # fmt: skip
-                dctx = DynamicContext(setup, ctx, cache, jobs, scheduler, progress, stats)
-                assessment = _assess(line, surveys, static, j, sets, overrides, mon, dyn_values, restrictions, dctx)
-                # per scope the check that asked for the widest window so far (a later pass may check another
-                # support of a hot spot, whose window is already wider)
-                for ch in _window_choices(line, setup, surveys, j, dyn_values, assessment.spots, runs):
-                    if ch.scope not in chosen or ch.spans > chosen[ch.scope].spans:
-                        chosen[ch.scope] = ch
-                choices = tuple(chosen.values())
-                wider = spans.copy()
-                for ch in choices:
-                    idx = list(ch.supports)
-                    wider[idx] = np.maximum(wider[idx], ch.spans)
-                if np.array_equal(wider, spans):
-                    break
-                spans = wider
-                stats["window_passes"] = stats.get("window_passes", 1) + 1
-                setup = dyn.load_dynamic(line, location_windows(line, spans))
-                ctx = context_for(setup.rp)
-                WORKER_CONTEXTS.put(ctx)
-                groups.rebind(setup, ctx)
+            gate = _Gate(line, surveys, j, static, sets, overrides, mon, static_fail)
+            passes = _dynamic_passes(gate, setup, ctx, cache, scratch, jobs, scheduler, progress, stats)
+            setup, dyn_values, limits, verification, restrictions, assessment, choices, spans, t_screen = passes
     else:
         assessment = _assess(line, surveys, static, j, sets, overrides, mon, dyn_values, restrictions, None)
     verdicts = _verdicts(line, static, j, dyn_values)
