@@ -757,6 +757,13 @@ def _run_study(rp, jobs, scheduler, no_cache, method, force=False, connect_timeo
         raise InputError("<command line>", f"--{exc.key}", exc.message) from None
 
 
+def _held_governs(res) -> str | None:
+    """The held-deformation failure that governs the admissible settlement of 0 (None: none governs)."""
+    from settlecheck.report.deformation_text import held_governs
+
+    return held_governs(res)
+
+
 def _print_governing(res):
     """The admissible settlement and the check that governs it (as on page 1 of the report), then the dynamic
     threshold beside it."""
@@ -767,6 +774,8 @@ def _print_governing(res):
                 "admissible settlement: not bounded within the settlement range "
                 "(no static limit, no dynamic rule reached)"
             )
+        elif _held_governs(res):
+            click.echo(f"admissible settlement: none - {_held_governs(res)}")
         else:
             click.echo(
                 f"admissible settlement: {vd['admissible_settlement_mm']:.2f} mm, governed by the {vd['governed_by']} "
@@ -790,6 +799,29 @@ def _print_governing(res):
         click.echo(
             f"dynamic threshold: 0 mm - fails without settlement ({g['train']}, {g['speed_kmh']:g} km/h, "
             f"girder {g['girder']}, {g['rule_id']})"
+        )
+
+
+def _print_deformation(res):
+    """The critical value of each deformation component and of the interaction, with rule and case, and the held
+    design deformation (as on page 1 of the report)."""
+    from settlecheck.report.deformation_text import deformation_lines
+
+    for text in deformation_lines(res):
+        click.echo(text)
+
+
+def _print_deformation_gate(res):
+    """Rows of the check table: the held design value of each deformation component against its critical one."""
+    from settlecheck.report.junit import deformation_gate
+
+    for g in deformation_gate(res):
+        crit = 0.0 if g["critical"] is None else g["critical"]
+        util = g["held"] / crit if crit else float("inf")
+        what = f"held {g['search']}"
+        click.echo(
+            f"{what:>10s} {'':5s} {g['girder']:>7s} {g['rule_id'] or '-':>26s} {g['held']:9.4f} "
+            f"{crit:9.4g} {g['unit']:>5s} {util:6.3f}  {g['status'].upper()}"
         )
 
 
@@ -949,6 +981,7 @@ def report(project, outdir, pdf, jobs, scheduler, connect_timeout, force, no_cac
     res = study.to_json()
     _print_governing(res)
     _print_transition(res.get("transition"), res["design_check"]["design_settlement_mm"])
+    _print_deformation(res)
     _print_verdict(res)
     click.echo(f"wrote {written.html} and {written.results}")
     if written.pdf_note:
@@ -982,6 +1015,7 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
         write_junit(study, Path(junit_path))
     click.echo(f"{res['project']['name']}")
     _print_governing(res)
+    _print_deformation(res)
     if dc["design_settlement_mm"] is not None:
         _print_margins(res)
         if (res.get("transition") or {}).get("embankment"):
@@ -1006,6 +1040,7 @@ def check(project, junit_path, json_path, jobs, scheduler, connect_timeout, forc
                     f"{'static':>10s} {'':5s} {s['girder']:>7s} {s['rule_id']:>26s} {s['value']:9.4f} "
                     f"{s['limit']:9.4g} {_unit(s.get('unit', '')):>5s} {s['utilisation']:6.3f}  {s['status'].upper()}"
                 )
+        _print_deformation_gate(res)
     _print_transition(res.get("transition"), dc["design_settlement_mm"])
     if dc["target_threshold_mm"] is not None:
         click.echo(f"target threshold {dc['target_threshold_mm']:.2f} mm: {'PASS' if dc['target_pass'] else 'FAIL'}")

@@ -308,6 +308,13 @@ class StaticCheck:
         ``pass`` / ``fail`` at the design settlement; None without one.
     utilisation : float or None
         value / limit [-].
+    held_cause : str or None
+        A twist rule that the held design deformation alone exceeds (critical settlement 0): what is held, e.g.
+        "the held tilt of pier 2"; None otherwise.
+    moved_by_settlement : bool
+        Whether the settlement moves the rule's index (False: a twist of a settlement equal across the track).
+    base_length : float or None
+        Base length of a twist rule [m].
     """
 
     line: str
@@ -319,6 +326,9 @@ class StaticCheck:
     value: float | None = None
     status: str | None = None
     utilisation: float | None = None
+    held_cause: str | None = None
+    moved_by_settlement: bool = True
+    base_length: float | None = None
 
     def to_json(self) -> dict:
         """Display form (results.json ``static_checks``; value and status only with a design settlement)."""
@@ -334,6 +344,11 @@ class StaticCheck:
             out.update(
                 {"value": _in_unit(self.value, self.unit), "status": self.status, "utilisation": self.utilisation}
             )
+        if self.base_length is not None:
+            out["base_length_m"] = self.base_length
+        if self.held_cause is not None:
+            out["held_cause"] = self.held_cause
+            out["moved_by_settlement"] = self.moved_by_settlement
         return out
 
 

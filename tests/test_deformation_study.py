@@ -203,3 +203,116 @@ def test_a_lateral_search_through_the_study_adds_its_key_and_changes_no_other(tm
     assert lat["status"] == "reached" and 2.0 < lat["critical_mm"] < 20.0
     assert lat["rule_id"] in ("CN.TB10621.CB_AY", "CN.TB10621.QP") and lat["governed_by"] == "dynamic"
     assert lat["runs"] >= 3 and lat["max_verification_miss"] is not None  # verified by a full run
+
+
+def _known_study(rp, lateral_mm: float):
+    """The deformation study of ``rp`` with a known dynamic answer: the lateral search reaches CB_AY at
+    ``lateral_mm``, the tilt the twist at 4 mrad, every ray CB_AY at 10 mm."""
+    from settlecheck.analysis.cases import Case
+
+    active = [SimpleNamespace(id="TW", rule=SimpleNamespace(index="track_twist"))]
+
+    def governing_of(drp):
+        name = drp.lines[0].mode.name
+        static = [StaticCheck("24 m", "TW", "twist", 1.5e-3, "mm", 0.004 if name == "tilt" else None)]
+        if name == "tilt":
+            return GoverningCase("not-reached"), 3, [], static, active
+        d = lateral_mm * 1e-3 if name == "lateral" else 0.010
+        return GoverningCase("reached", d, "CB_AY", Case("CRH380A", 350 / 3.6, "24 m", d, 0)), 4, [], static, active
+
+    return run_deformation_study(rp, governing_of)
+
+
+def _results(dfm, statement="PASS"):
+    """A results.json around a deformation study: design settlement 3 mm, no dynamic outcome."""
+    return {
+        "project": {"name": "p"},
+        "design_check": {"outcomes": [], "design_settlement_mm": 3.0, "target_threshold_mm": None, "not_evaluated": []},
+        "static_checks": [],
+        "verdict": {"statement": statement, "admissible_settlement_mm": 5.0},
+        "deformation": dfm.to_json(),
+    }
+
+
+def test_the_searches_name_what_they_scaled_and_the_held_design_deformation(rp):
+    js = _known_study(rp, 9.0).to_json()
+    lat, tilt = js["components"]["lateral"], js["components"]["tilt"]
+    # the line's lateral profile (pier 1) and tilt profile (pier 2) are scaled, not the settled pier's
+    assert lat["scaled_supports"] == [{"girder": "24 m", "supports": ["pier 1"], "shape": "lateral_profile_mm"}]
+    assert tilt["scaled_supports"] == [{"girder": "24 m", "supports": ["pier 2"], "shape": "tilt_profile_mrad"}]
+    assert lat["held_design_mm"] == pytest.approx(2.0) and lat["held_support"] == "pier 1"
+    assert tilt["held_design_mrad"] == pytest.approx(0.5) and tilt["held_support"] == "pier 2"
+    assert lat["held_status"] == tilt["held_status"] == "pass" and lat["speed_kmh"] == 350.0
+    assert js["held_design"] == [
+        {"girder": "24 m", "support": "pier 1", "lateral_mm": pytest.approx(2.0), "tilt_mrad": 0.0},
+        {"girder": "24 m", "support": "pier 2", "lateral_mm": 0.0, "tilt_mrad": pytest.approx(0.5)},
+    ]
+
+
+def test_page_one_and_console_name_the_deformation_thresholds_and_the_held_deformation(rp):
+    from settlecheck.report.conclusions import _recommendations
+    from settlecheck.report.deformation_text import deformation_lines, deformation_recommendation
+
+    res = _results(_known_study(rp, 9.0))
+    lines = deformation_lines(res)
+    assert "Critical lateral displacement: 9.00 mm of pier 1 (lateral_profile_mm scaled, line 24 m)" in lines[0]
+    assert "CB_AY, CRH380A, 350 km/h, line 24 m" in lines[0]
+    assert "Critical tilt: 4.00 mrad of pier 2" in lines[1] and "TW, static check" in lines[1]
+    assert "smallest t* = 10.00 mm" in lines[2]
+    assert lines[-1] == (
+        "The PASS at the design settlement 3.00 mm holds with the 2 mm lateral displacement of pier 1 and the "
+        "0.5 mrad tilt of pier 2 held in every run."
+    )
+    assert "lateral displacement below 9.00 mm (CB_AY)" in deformation_recommendation(res)[0]
+    res["verdict"].update(governed_by="static", governing_rule="X", not_evaluated=[], non_normative=[], caveats=[])
+    res.update(irregularity_checks=[], variants={"declared": []})
+    assert any("Survey and control the piers'" in t for t in _recommendations(res, []))
+
+
+def test_the_ci_gate_fails_a_held_deformation_above_its_critical_value(rp):
+    from settlecheck.report.junit import deformation_gate, junit_xml
+
+    ok, bad = _known_study(rp, 9.0), _known_study(rp, 1.5)
+    assert ok.passed and not bad.passed
+    xml = junit_xml(_results(ok))
+    assert 'classname="deformation.24 m" name="held lateral displacement of pier 1 [mm] &lt;= critical (CB_AY)"' in xml
+    assert 'tests="2" failures="0"' in xml  # lateral, tilt; no ray is a gate
+    gate = deformation_gate(_results(bad))
+    assert [g["status"] for g in gate] == ["fail", "pass"]
+    xml = junit_xml(_results(bad))
+    assert 'failures="1"' in xml
+    assert "held design lateral displacement 2 mm of pier 1 (line 24 m) &gt; critical 1.5 mm (CB_AY)" in xml
+
+
+def test_a_held_tilt_that_alone_fails_the_twist_is_named_not_an_admissible_settlement_of_0():
+    from settlecheck.report.conclusions import _governs
+    from settlecheck.report.deformation_text import held_governs
+    from settlecheck.report.junit import junit_xml
+
+    tw = StaticCheck(
+        "24 m",
+        "CN.TB10621.TWIST",
+        "twist",
+        1.5e-3,
+        "mm",
+        0.0,
+        1.7777e-3,
+        "fail",
+        1.185,
+        "the held tilt of pier 2",
+        False,
+        3.0,
+    ).to_json()
+    res = _results(_known_study_none(), "FAIL")
+    res["static_checks"] = [tw]
+    res["verdict"].update(admissible_settlement_mm=0.0, governing_rule="CN.TB10621.TWIST", governing_girder="24 m")
+    text = "the held tilt of pier 2 fails CN.TB10621.TWIST (1.78 mm per 3 m > 1.5 mm) at any settlement"
+    assert held_governs(res) == text
+    assert _governs(res) == [f"No settlement is admissible: {text}."]
+    assert "1.778 mm per 3 m &gt; 1.5 mm (the held tilt of pier 2 fails it at any settlement)" in junit_xml(res)
+    res["verdict"]["admissible_settlement_mm"] = 0.5  # another check governs: no held-failure headline
+    assert held_governs(res) is None
+
+
+def _known_study_none():
+    return DeformationResult((), ())

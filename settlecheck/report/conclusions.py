@@ -7,6 +7,14 @@ text cannot drift from the results.
 
 from __future__ import annotations
 
+from settlecheck.report.deformation_text import (
+    component_lines,
+    deformation_recommendation,
+    held_failure_lines,
+    held_governs,
+    held_line,
+    interaction_line,
+)
 from settlecheck.report.sensitivity import LOCATION_TEXT, tornado_data
 from settlecheck.report.transition import transition_conclusions
 
@@ -33,6 +41,8 @@ def _statement(res: dict) -> str:
 
 def _governs(res: dict) -> list[str]:
     """What governs the admissible settlement, and by how much."""
+    if held_governs(res):
+        return [f"No settlement is admissible: {held_governs(res)}."]
     vd, g = res["verdict"], res["governing"]
     if vd["admissible_settlement_mm"] is None:
         return []
@@ -130,7 +140,9 @@ def _speeds(res: dict) -> list[str]:
 
 
 def _conclusions(res: dict) -> list[str]:
-    return _governs(res) + _at_design(res) + _location(res) + _band(res) + _speeds(res)
+    failures = [] if held_governs(res) else held_failure_lines(res)
+    deformation = failures + component_lines(res) + interaction_line(res) + held_line(res)
+    return _governs(res) + _at_design(res) + _location(res) + _band(res) + _speeds(res) + deformation
 
 
 def _for(d: dict) -> str:
@@ -212,7 +224,9 @@ def _limitations(res: dict, data_sets: list[dict]) -> list[str]:
 def _recommendations(res: dict, data_sets: list[dict]) -> list[str]:
     vd = res["verdict"]
     out = []
-    if vd["governed_by"] == "static":
+    if held_governs(res):
+        out.append(f"Correct the held pier deformation first: {held_governs(res)}.")
+    elif vd["governed_by"] == "static":
         out.append(
             f"Control the settlement against the static limit {vd['governing_rule']} "
             f"({_mm(vd['admissible_settlement_mm'])}); the dynamic check is not the binding one."
@@ -222,6 +236,7 @@ def _recommendations(res: dict, data_sets: list[dict]) -> list[str]:
             f"Monitor the pier settlement against the dynamic threshold {_mm(vd['admissible_settlement_mm'])} "
             f"({vd['governing_rule']}); where it is approached, apply the admissible speeds of this report."
         )
+    out += deformation_recommendation(res)
     if vd["not_evaluated"]:
         notes = {r["rule_id"]: r.get("note", "") for r in res["rules"]}
         need = [

@@ -16,6 +16,7 @@ import numpy as np
 from settlecheck.report import figures, sections, sensitivity
 from settlecheck.report.conclusions import conclusions
 from settlecheck.report.deformation import deformation_part, held_deformation
+from settlecheck.report.deformation_text import deformation_summary
 from settlecheck.report.transition import transition_section
 from settlecheck.study import timestamp
 from settlecheck.units import kmh_key, to_mm
@@ -462,6 +463,7 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
         "sensitivity": sens,
         "pier_deformation": deformation,
         "held_deformation": held_deformation(rp),
+        "deformation_summary": deformation_summary(res),
         "data_sets": data_sets,
         "findings": conclusions(res, data_sets, ctx["refinement"]),
     }

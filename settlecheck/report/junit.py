@@ -12,6 +12,18 @@ def _unit(u: str) -> str:
     return "" if u == "1" else f" {u}"
 
 
+def _static_message(s: dict) -> str:
+    """Failure message of a static check: value and limit with units (a twist per its base length), and what
+    fails it where the held pier deformation alone does."""
+    per = f" per {s['base_length_m']:g} m" if s.get("base_length_m") else ""
+    u = _unit(s["unit"])
+    text = f"{s['rule_id']}: {s['value']:.4g}{u}{per} > {s['limit']:.4g}{u}"
+    if s.get("held_cause"):
+        where = "at any settlement" if not s.get("moved_by_settlement", True) else "already without settlement"
+        text += f" ({s['held_cause']} fails it {where})"
+    return text
+
+
 def _transition_cases(suite, tr: dict) -> tuple[int, int]:
     """Test cases of the transition (results.json ``transition``): every static transition rule, and with an
     embankment the dynamic rules at its design settlement per (train, line); returns (cases, failures) [-]."""
@@ -36,6 +48,54 @@ def _transition_cases(suite, tr: dict) -> tuple[int, int]:
             f = dynamic.get((t["girder"], f"{t['train']}, {t['speed_kmh']:.0f} km/h"))
             text = failure_text(f) if f else f"{t['design_failing_rule']} exceeds its limit"
             ET.SubElement(case, "failure", message=f"{text} at the design embankment settlement")
+    return n, fail
+
+
+DEFORMATION_WHAT = {"lateral": "lateral displacement", "tilt": "tilt"}
+
+
+def deformation_gate(results: dict) -> list[dict]:
+    """The CI gate of each deformation component search (results.json ``deformation.components``): the held
+    design value of the component against its critical value, with pier, unit and rule; [] without one."""
+    dfm = results.get("deformation") or {}
+    out = []
+    for name, c in (dfm.get("components") or {}).items():
+        unit = "mrad" if "critical_mrad" in c else "mm"
+        held, crit = c.get(f"held_design_{unit}"), c.get(f"critical_{unit}")
+        if held is None:
+            continue
+        out.append(
+            {
+                "search": name,
+                "what": DEFORMATION_WHAT.get(name, name),
+                "unit": unit,
+                "held": held,
+                "critical": crit,
+                "support": c["held_support"],
+                "girder": c["held_girder"],
+                "rule_id": c["rule_id"],
+                "status": c["held_status"],
+            }
+        )
+    return out
+
+
+def _deformation_cases(suite, results: dict) -> tuple[int, int]:
+    """One test case per deformation component search with a held design value; returns (cases, failures)."""
+    n = fail = 0
+    for g in deformation_gate(results):
+        name = f"held {g['what']} of {g['support']} [{g['unit']}] <= critical ({g['rule_id'] or 'not reached'})"
+        case = ET.SubElement(suite, "testcase", classname=f"deformation.{g['girder']}", name=name)
+        n += 1
+        if g["status"] == "fail":
+            fail += 1
+            crit = "0" if g["critical"] is None else f"{g['critical']:.4g}"
+            ET.SubElement(
+                case,
+                "failure",
+                message=f"{g['search']}: held design {g['what']} {g['held']:.4g} {g['unit']} of {g['support']} "
+                f"(line {g['girder']}) > critical {crit} {g['unit']} ({g['rule_id']})",
+            )
     return n, fail
 
 
@@ -67,13 +127,10 @@ def junit_xml(results: dict) -> str:
         n += 1
         if s["status"] == "fail":
             fail += 1
-            ET.SubElement(
-                case,
-                "failure",
-                message=f"{s['rule_id']}: {s['value']:.4g}{_unit(s['unit'])} > {s['limit']:.4g}{_unit(s['unit'])}",
-            )
+            ET.SubElement(case, "failure", message=_static_message(s))
     t_n, t_fail = _transition_cases(suite, results.get("transition") or {})
-    n, fail = n + t_n, fail + t_fail
+    d_n, d_fail = _deformation_cases(suite, results)
+    n, fail = n + t_n + d_n, fail + t_fail + d_fail
     if dc["target_threshold_mm"] is not None:
         case = ET.SubElement(suite, "testcase", classname="threshold", name="governing threshold >= target")
         n += 1

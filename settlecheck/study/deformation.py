@@ -66,6 +66,12 @@ class SearchResult:
         The smallest critical amplitude of those static checks and its rule (None: none within the range).
     dynamic_critical, dynamic_rule_id : float or None, str or None
         Where a static check governs: the dynamic rules' critical amplitude and rule (None: not reached).
+    scaled_supports : tuple of (str, tuple of str, str)
+        Per line: the supports the search moves ("pier 2") and the source of the shape
+        (``settled_pier`` or the line's ``lateral_profile_mm`` / ``tilt_profile_mrad``).
+    held : tuple or None
+        Components only: (line, support name, value [m] or [rad]) of the largest held design deformation of the
+        component (the line's given profile), None when no line holds one.
     """
 
     search: str
@@ -87,6 +93,8 @@ class SearchResult:
     static_rule_id: str | None = None
     dynamic_critical: float | None = None
     dynamic_rule_id: str | None = None
+    scaled_supports: tuple = ()
+    held: tuple | None = None
 
     @property
     def scale(self) -> float:
@@ -105,7 +113,7 @@ class SearchResult:
             "rule_id": self.rule_id,
             "train": self.train,
             "girder": self.line,
-            "speed_kmh": None if self.speed is None else to_kmh(self.speed),
+            "speed_kmh": None if self.speed is None else round(to_kmh(self.speed), 6),
             "realization": self.realization,
             "runs": self.runs,
             "max_verification_miss": self.max_verification_miss,
@@ -116,6 +124,11 @@ class SearchResult:
             f"dynamic_critical_{self.unit}": None if dyn is None else dyn / self.scale,
             "dynamic_rule_id": self.rule_id if self.governed_by == "dynamic" else self.dynamic_rule_id,
         }
+        out["scaled_supports"] = [
+            {"girder": ln, "supports": list(sup), "shape": src} for ln, sup, src in self.scaled_supports
+        ]
+        if self.angle_deg is None:
+            out.update(self._held_json())
         if self.angle_deg is not None:
             t = self.critical
             a = np.radians(self.angle_deg)
@@ -124,6 +137,17 @@ class SearchResult:
             out["critical_lateral_mm"] = None if t is None else t * np.sin(a) / MM
         return out
 
+    def _held_json(self) -> dict:
+        """The held design value of the component against its critical value (the CI gate's test case)."""
+        key = f"held_design_{self.unit}"
+        if self.held is None:
+            return {key: None, "held_support": None, "held_girder": None, "held_status": None}
+        line, support, value = self.held
+        held = abs(value) / self.scale
+        crit = None if self.critical is None else self.critical / self.scale
+        status = "pass" if crit is None or held <= crit else "fail"
+        return {key: held, "held_support": support, "held_girder": line, "held_status": status}
+
 
 @dataclass(frozen=True)
 class DeformationResult:
@@ -131,12 +155,22 @@ class DeformationResult:
 
     components: tuple[SearchResult, ...]
     interaction: tuple[SearchResult, ...]
+    held: tuple = ()
+
+    @property
+    def passed(self) -> bool:
+        """Whether every component's held design value is at most its critical value (the CI gate)."""
+        return all(c._held_json()["held_status"] != "fail" for c in self.components)
 
     def to_json(self) -> dict:
         """Display form: the component searches by name, the rays in angle order, and the conventions."""
         return {
             "components": {c.search: c.to_json() for c in self.components},
             "interaction": [r.to_json() for r in self.interaction],
+            "held_design": [
+                {"girder": ln, "support": sup, "lateral_mm": lat / MM, "tilt_mrad": tilt / MRAD}
+                for ln, sup, lat, tilt in self.held
+            ],
             "conventions": CONVENTIONS,
         }
 
@@ -173,6 +207,68 @@ def component_shapes(line) -> dict[str, np.ndarray]:
         "lateral": _normalised(spec.lateral_profile, pier),
         "tilt": _normalised(tilt, pier),
     }
+
+
+def support_name(i: int, n_girders: int) -> str:
+    """Reader's name of support ``i`` of a line of ``n_girders`` girders: left abutment, pier i, right abutment."""
+    return "left abutment" if i == 0 else "right abutment" if i == n_girders else f"pier {i}"
+
+
+def line_held(line) -> tuple:
+    """(line, support name, lateral [m], tilt [rad]) of every support of a resolved line with a held lateral
+    displacement or tilt (its design deformation, held in the base study)."""
+    spec = line.spec
+    n = spec.n_girders
+    lat = np.zeros(n + 1) if spec.lateral_profile is None else np.asarray(spec.lateral_profile, dtype=float)
+    tilt = spec.tilt_profile
+    if tilt is None and spec.cross_settlement_profile is not None:
+        tilt = -np.asarray(spec.cross_settlement_profile) / RAIL_CENTRE_SPACING
+    tilt = np.zeros(n + 1) if tilt is None else np.asarray(tilt, dtype=float)
+    idx = np.flatnonzero((lat != 0) | (tilt != 0))
+    return tuple((spec.name, support_name(int(i), n), float(lat[i]), float(tilt[i])) for i in idx)
+
+
+def held_profiles(rp) -> tuple:
+    """:func:`line_held` of every line of ``rp``."""
+    return tuple(h for ln in rp.lines for h in line_held(ln))
+
+
+def scaled_supports(rp, component: str) -> tuple:
+    """Per line (name, supports moved, shape source) of a component search (``lateral``, ``tilt`` or
+    ``vertical``): the supports of the line's given profile, else the settled pier."""
+    key = {"lateral": "lateral_profile", "tilt": "tilt_profile", "vertical": "settlement_profile"}[component]
+    label = {"lateral": "lateral_profile_mm", "tilt": "tilt_profile_mrad", "vertical": "settlement_profile_mm"}
+    out = []
+    for ln in rp.lines:
+        spec = ln.spec
+        prof = getattr(spec, key)
+        if component == "tilt" and prof is None and spec.cross_settlement_profile is not None:
+            prof, source = spec.cross_settlement_profile, "cross_settlement_profile_mm"
+        else:
+            source = label[component]
+        if prof is not None and np.any(prof):
+            names = tuple(support_name(int(i), spec.n_girders) for i in np.flatnonzero(prof))
+            out.append((spec.name, names, source))
+        elif spec.settled_pier is not None:
+            out.append((spec.name, (support_name(int(spec.settled_pier), spec.n_girders),), "settled_pier"))
+    return tuple(out)
+
+
+def held_design(rp, component: str) -> tuple | None:
+    """(line, support, value [m] or [rad]) of the largest held lateral displacement or tilt of the lines (their
+    design deformation), None when no line holds one."""
+    best = None
+    for ln in rp.lines:
+        spec = ln.spec
+        prof = spec.lateral_profile if component == "lateral" else spec.tilt_profile
+        if component == "tilt" and prof is None and spec.cross_settlement_profile is not None:
+            prof = -np.asarray(spec.cross_settlement_profile) / RAIL_CENTRE_SPACING
+        if prof is None or not np.any(prof):
+            continue
+        i = int(np.argmax(np.abs(prof)))
+        if best is None or abs(prof[i]) > abs(best[2]):
+            best = (spec.name, support_name(i, spec.n_girders), float(prof[i]))
+    return best
 
 
 def _mode(name: str, unit: str, vertical, lateral, cross) -> DeformationMode:
@@ -284,8 +380,13 @@ def run_deformation_study(rp, governing_of) -> DeformationResult | None:
             sum(v.fallback is not None for v in verification),
         )
         row = with_static(row, static, {a.id: a.rule.index for a in active}, {n: m for n, (m, _) in modes.items()})
+        if angle is None:
+            row = dataclasses.replace(row, scaled_supports=scaled_supports(rp, name), held=held_design(rp, name))
+        else:
+            parts = scaled_supports(rp, "vertical") + scaled_supports(rp, "lateral")
+            row = dataclasses.replace(row, scaled_supports=parts)
         (components if angle is None else rays).append(row)
-    return DeformationResult(tuple(components), tuple(rays))
+    return DeformationResult(tuple(components), tuple(rays), held_profiles(rp))
 
 
 def moves(index: str, mode: DeformationMode) -> bool:

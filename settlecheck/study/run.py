@@ -26,6 +26,7 @@ from settlecheck.results import (
     ExecutionStats,
     StudyResult,
     speed_label,
+    verdict_statement,
     with_transition,
 )
 from settlecheck.rules.criteria import criteria_for_line
@@ -168,6 +169,11 @@ def run_study(
     if transition is not None and not transition.passed:  # a failing transition rule fails the check
         result = replace(result, design_check=replace(result.design_check, passed=False))
     result = replace(result, verdict=with_transition(result.verdict, transition))
+    if deformation is not None and not deformation.passed:  # a held deformation above its critical value fails
+        fail = dict(status="fail", statement=verdict_statement("fail", False))
+        result = replace(
+            result, design_check=replace(result.design_check, passed=False), verdict=replace(result.verdict, **fail)
+        )
     return replace(
         result,
         transition=transition,

@@ -4,6 +4,10 @@ the notes page 1 states beside it.
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
+
 from settlecheck.analysis import sweep
 from settlecheck.analysis.cases import Case, evaluation_zone
 from settlecheck.analysis.results import GroupResult
@@ -30,6 +34,8 @@ from settlecheck.rules.evaluate import (
     static_rule_critical,
     static_rule_value,
 )
+from settlecheck.rules.registry import STATIC_TWIST
+from settlecheck.study.deformation import line_held
 from settlecheck.units import to_mm
 
 
@@ -53,8 +59,22 @@ def static_checks(rp, active: list[ActiveRule], ctx) -> list[StaticCheck]:
                 row = StaticCheck(
                     name, a.id, a.rule.title, a.limit_si, a.rule.unit, d_crit, value, o.status, o.utilisation
                 )
+            if a.rule.index in STATIC_TWIST:
+                row = _with_held_cause(row, a, lc, twist)
             out.append(row)
     return out
+
+
+def _with_held_cause(row: StaticCheck, a: ActiveRule, lc, twist) -> StaticCheck:
+    """A twist check with its base length, and, where the held design deformation alone exceeds the limit (critical
+    settlement 0), what is held and whether the settlement moves the twist at all."""
+    row = dataclasses.replace(row, base_length=a.rule.base_length_m)
+    if row.critical_settlement != 0.0 or a.rule.index != "track_twist":
+        return row
+    held = [(sup, lat, tilt) for ln, sup, lat, tilt in line_held(lc.line) if tilt != 0.0]
+    cause = "the held tilt of " + " and ".join(sup for sup, _, _ in held) if held else "the held cross level"
+    moved = bool(np.any(twist.deformation().per_unit))
+    return dataclasses.replace(row, held_cause=cause, moved_by_settlement=moved)
 
 
 def classification_rows(active: list[ActiveRule], check: DesignCheck) -> list[ClassificationRow]:
