@@ -238,8 +238,17 @@ def test_the_searches_name_what_they_scaled_and_the_held_design_deformation(rp):
     js = _known_study(rp, 9.0).to_json()
     lat, tilt = js["components"]["lateral"], js["components"]["tilt"]
     # the line's lateral profile (pier 1) and tilt profile (pier 2) are scaled, not the settled pier's
-    assert lat["scaled_supports"] == [{"girder": "24 m", "supports": ["pier 1"], "shape": "lateral_profile_mm"}]
-    assert tilt["scaled_supports"] == [{"girder": "24 m", "supports": ["pier 2"], "shape": "tilt_profile_mrad"}]
+    assert lat["scaled_supports"] == [
+        {"girder": "24 m", "component": "lateral", "supports": ["pier 1"], "shape": "lateral_profile_mm"}
+    ]
+    assert tilt["scaled_supports"] == [
+        {"girder": "24 m", "component": "tilt", "supports": ["pier 2"], "shape": "tilt_profile_mrad"}
+    ]
+    ray = js["interaction"][1]["scaled_supports"]  # the settled pier's settlement with the lateral profile
+    assert [(s["component"], s["supports"], s["shape"]) for s in ray] == [
+        ("vertical", ["pier 1"], "settled_pier"),
+        ("lateral", ["pier 1"], "lateral_profile_mm"),
+    ]
     assert lat["held_design_mm"] == pytest.approx(2.0) and lat["held_support"] == "pier 1"
     assert tilt["held_design_mrad"] == pytest.approx(0.5) and tilt["held_support"] == "pier 2"
     assert lat["held_status"] == tilt["held_status"] == "pass" and lat["speed_kmh"] == 350.0
@@ -255,7 +264,10 @@ def test_page_one_and_console_name_the_deformation_thresholds_and_the_held_defor
 
     res = _results(_known_study(rp, 9.0))
     lines = deformation_lines(res)
-    assert "Critical lateral displacement: 9.00 mm of pier 1 (lateral_profile_mm scaled, line 24 m)" in lines[0]
+    assert (
+        "Critical lateral displacement: 9.00 mm of pier 1 (the line's lateral displacement profile, scaled; line 24 m)"
+        in lines[0]
+    )
     assert "CB_AY, CRH380A, 350 km/h, line 24 m" in lines[0]
     assert "Critical tilt: 4.00 mrad of pier 2" in lines[1] and "TW, static check" in lines[1]
     assert "smallest t* = 10.00 mm" in lines[2]

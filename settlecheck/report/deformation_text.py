@@ -15,12 +15,24 @@ def _case(r: dict) -> str:
     return f"{r['rule_id']}, {r['train']}, {r['speed_kmh']:g} km/h, line {r['girder']}"
 
 
-def scaled_text(r: dict) -> str:
-    """What a search scaled: "pier 2 (tilt_profile_mrad scaled)", "pier 1 (settled pier)"."""
+SHAPE_TEXT = {
+    "settled_pier": "the settled pier",
+    "lateral_profile_mm": "the line's lateral displacement profile, scaled",
+    "tilt_profile_mrad": "the line's tilt profile, scaled",
+    "cross_settlement_profile_mm": "the line's cross-settlement profile, scaled",
+    "settlement_profile_mm": "the line's settlement profile, scaled",
+}
+COMPONENT_TEXT = {"vertical": "settlement", "lateral": "lateral displacement", "tilt": "tilt"}
+
+
+def scaled_text(r: dict, component: str | None = None) -> str:
+    """What a search scaled: "pier 2 (the line's tilt profile, scaled; line 24 m)", for one ``component`` of a
+    ray or every entry."""
     parts = []
     for s in r.get("scaled_supports", []):
-        how = "the settled pier" if s["shape"] == "settled_pier" else f"{s['shape']} scaled"
-        parts.append(f"{' and '.join(s['supports'])} ({how}, line {s['girder']})")
+        if component is None or s["component"] == component:
+            how = SHAPE_TEXT.get(s["shape"], s["shape"])
+            parts.append(f"{' and '.join(s['supports'])} ({how}; line {s['girder']})")
     return "; ".join(parts) or "—"
 
 
@@ -55,7 +67,11 @@ def interaction_line(res: dict) -> list[str]:
             )
     reached = [r for r in rays if r["critical_mm"] is not None]
     low = f"; smallest t* = {min(r['critical_mm'] for r in reached):.2f} mm" if reached else ""
-    return [f"Interaction of settlement and lateral displacement of {scaled_text(rays[0])}: " + "; ".join(pts) + low]
+    what = (
+        f"Interaction of the settlement of {scaled_text(rays[0], 'vertical')} and the lateral displacement of "
+        f"{scaled_text(rays[0], 'lateral')}"
+    )
+    return [f"{what}: " + "; ".join(pts) + low]
 
 
 def held_text(res: dict) -> str | None:

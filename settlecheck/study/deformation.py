@@ -66,8 +66,9 @@ class SearchResult:
         The smallest critical amplitude of those static checks and its rule (None: none within the range).
     dynamic_critical, dynamic_rule_id : float or None, str or None
         Where a static check governs: the dynamic rules' critical amplitude and rule (None: not reached).
-    scaled_supports : tuple of (str, tuple of str, str)
-        Per line: the supports the search moves ("pier 2") and the source of the shape
+    scaled_supports : tuple of (str, tuple of str, str, str)
+        Per line and component (``lateral``, ``tilt``, ``vertical``): the supports the search moves ("pier 2") and
+        the source of the shape
         (``settled_pier`` or the line's ``lateral_profile_mm`` / ``tilt_profile_mrad``).
     held : tuple or None
         Components only: (line, support name, value [m] or [rad]) of the largest held design deformation of the
@@ -125,7 +126,8 @@ class SearchResult:
             "dynamic_rule_id": self.rule_id if self.governed_by == "dynamic" else self.dynamic_rule_id,
         }
         out["scaled_supports"] = [
-            {"girder": ln, "supports": list(sup), "shape": src} for ln, sup, src in self.scaled_supports
+            {"girder": ln, "component": comp, "supports": list(sup), "shape": src}
+            for ln, sup, src, comp in self.scaled_supports
         ]
         if self.angle_deg is None:
             out.update(self._held_json())
@@ -248,9 +250,10 @@ def scaled_supports(rp, component: str) -> tuple:
             source = label[component]
         if prof is not None and np.any(prof):
             names = tuple(support_name(int(i), spec.n_girders) for i in np.flatnonzero(prof))
-            out.append((spec.name, names, source))
+            out.append((spec.name, names, source, component))
         elif spec.settled_pier is not None:
-            out.append((spec.name, (support_name(int(spec.settled_pier), spec.n_girders),), "settled_pier"))
+            name = support_name(int(spec.settled_pier), spec.n_girders)
+            out.append((spec.name, (name,), "settled_pier", component))
     return tuple(out)
 
 
