@@ -477,7 +477,9 @@ def _echo_rule(r, ov, rec, show_verification: bool) -> None:
     if show_verification:
         click.echo(f"    verification: {_record_line(rec)}")
     if r.speed_range_kmh or r.track_type != "any":
-        click.echo(f"    applies to: speeds {r.speed_range_kmh or 'all'} km/h, track {r.track_type}")
+        rng = r.speed_range_kmh
+        speeds = "all" if not rng else f"{rng[0]:g}-{rng[1]:g}"
+        click.echo(f"    applies to: speeds {speeds} km/h, track {r.track_type}")
     if r.limit_known_kmh:
         click.echo(
             f"    limit known for {r.limit_known_kmh[0]:g}-{r.limit_known_kmh[1]:g} km/h only (else not evaluated)"
@@ -487,6 +489,8 @@ def _echo_rule(r, ov, rec, show_verification: bool) -> None:
     if r.grade:
         accept = " (the code's acceptance grade)" if r.acceptance_grade else ""
         click.echo(f"    grade {r.grade!r} of {r.classification}{accept}")
+    if r.notes:
+        click.echo(f"    notes: {r.notes}")
 
 
 @main.command()

@@ -1211,6 +1211,7 @@ def _rule_json(a: ActiveRule) -> dict:
         "grade": r.grade or None,
         "required_grade": a.required_grade or None,
         "note": a.not_evaluated_reason if a.kind == "not-evaluated" else "",
+        "notes": r.notes,
     }
 
 

@@ -391,3 +391,13 @@ def test_dimensionless_limits_are_printed_without_a_unit_one():
     assert not re.search(r"limit \S+ [\d.]+ 1;", out)
     assert "limit <= 0.13 g;" in out
     assert _unit("1") == "" and _unit("mm") == " mm"
+
+
+def test_rules_show_prints_the_notes_that_tie_the_twist_rules_to_the_model():
+    """The twist rules' notes (support deformation only, torsion-free girders) and the EN 1990 speed classes are
+    printed, not only in the rule files."""
+    out = inproc("rules", "show", "en1990-a2").output
+    block = out[out.index("EU.EN1990.TWIST:") :]
+    assert "notes: Support deformation only; the live-load twist" in block and "torsion-free girders" in block
+    assert "applies to: speeds 200.5-600 km/h" in block
+    assert "EU.EN1990.TWIST_T1: Deck twist over 3 m, V <= 120 km/h" in out

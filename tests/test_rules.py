@@ -232,6 +232,28 @@ def test_twist_rules_limit_the_3_m_twist_of_the_cross_level():
         assert crit == pytest.approx(ar.limit_si / 18e-3, rel=1e-9)
 
 
+@covers("EU.EN1990.TWIST_T1", "EU.EN1990.TWIST_T2", "EU.EN1990.TWIST")
+def test_en1990_twist_classes_apply_by_speed():
+    """t1 = 4.5 mm (V <= 120 km/h), t2 = 3.0 mm (120 < V <= 200), t3 = 1.5 mm (V > 200): each rule applies in its
+    own speed class only, and a study applies the classes of its speeds (two classes: both)."""
+    from settlecheck.study.verdict import static_applies
+
+    t = {rid: rule("en1990-a2", rid) for rid in ("EU.EN1990.TWIST_T1", "EU.EN1990.TWIST_T2", "EU.EN1990.TWIST")}
+    assert [a.limit_si for a in t.values()] == pytest.approx([4.5e-3, 3.0e-3, 1.5e-3])
+    assert all("torsion-free" in a.rule.notes and "support deformation only" in a.rule.title for a in t.values())
+
+    def study(*kmh):
+        trains = [SimpleNamespace(spec=SimpleNamespace(speed_list=[v / 3.6 for v in kmh]))]
+        return SimpleNamespace(trains=trains, project=SimpleNamespace(track=SimpleNamespace(track_type="ballastless")))
+
+    applies = {k: [rid for rid, a in t.items() if static_applies(a, study(*k))] for k in [(100,), (160,), (350,)]}
+    assert applies == {(100,): ["EU.EN1990.TWIST_T1"], (160,): ["EU.EN1990.TWIST_T2"], (350,): ["EU.EN1990.TWIST"]}
+    assert [rid for rid, a in t.items() if static_applies(a, study(180, 250))] == [
+        "EU.EN1990.TWIST_T2",
+        "EU.EN1990.TWIST",
+    ]
+
+
 @covers("CN.TB10621.JOINT_ANGLE_SLAB")
 def test_joint_angle_is_a_monitoring_check_not_a_study_rule():
     """A study reports the angular change as not evaluated (it is checked on surveyed settlements); the monitor's

@@ -163,7 +163,10 @@ def build_context(study, pdf_note: str | None = None) -> dict:
         "results": res,
         "governing": res["governing"],
         "design": res["design_check"],
-        "static_checks": res["static_checks"],
+        "static_checks": [
+            {**s, "notes": next((r.get("notes", "") for r in res["rules"] if r["rule_id"] == s["rule_id"]), "")}
+            for s in res["static_checks"]
+        ],
         "critical_tables": _critical_tables(study, res["rules"]),
         "deformation": deformation,
         "deformation_threshold_mm": to_mm(p.analysis.deformation_threshold),

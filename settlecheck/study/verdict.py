@@ -49,7 +49,7 @@ def static_checks(rp, active: list[ActiveRule], ctx) -> list[StaticCheck]:
         girders, gap = lc.line.girders, lc.line.spec.gap
         twist = twist_inputs(lc, evaluation_zone(lc), sweep.realizations(rp))
         for a in active:
-            if a.kind != "static" or not a.rule.applies_to(1.0, rp.project.track.track_type):
+            if a.kind != "static" or not static_applies(a, rp):
                 continue
             d_crit = static_rule_critical(a, girders, gap, shape, twist)
             row = StaticCheck(name, a.id, a.rule.title, a.limit_si, a.rule.unit, d_crit)
@@ -63,6 +63,16 @@ def static_checks(rp, active: list[ActiveRule], ctx) -> list[StaticCheck]:
                 row = _with_held_cause(row, a, lc, twist)
             out.append(row)
     return out
+
+
+def static_applies(a: ActiveRule, rp) -> bool:
+    """Whether a static rule applies to the study: its track type, and a speed range (the twist classes of EN 1990)
+    that holds one of the study's speeds at least (a study spanning two classes checks both)."""
+    track = rp.project.track.track_type
+    speeds = [v for t in rp.trains for v in t.spec.speed_list]
+    if a.rule.speed_range_kmh is None or not speeds:
+        return a.rule.applies_to(1.0, track) if a.rule.speed_range_kmh is None else False
+    return any(a.rule.applies_to(v, track) for v in speeds)
 
 
 def _with_held_cause(row: StaticCheck, a: ActiveRule, lc, twist) -> StaticCheck:
