@@ -184,14 +184,14 @@ def validate(project, force):
 
 def _print_notes(rp, rules=None) -> None:
     """Plausibility notes (values that look like a unit mistake) on stderr; they do not stop the command."""
-    from settlecheck.rules.plausibility import override_notes, settlement_notes
+    from settlecheck.rules.plausibility import deformation_notes, override_notes, settlement_notes
 
     if rules is None:
         from settlecheck.rules.evaluate import active_rules
         from settlecheck.rules.registry import RuleRegistry
 
         rules = active_rules(RuleRegistry.discover(), rp)
-    for text in settlement_notes(rp) + override_notes(rp, rules):
+    for text in settlement_notes(rp) + deformation_notes(rp) + override_notes(rp, rules):
         click.echo(f"note: {text}", err=True)
 
 

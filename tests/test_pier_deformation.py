@@ -170,3 +170,19 @@ def test_bad_deformation_input_is_exit_2_naming_the_key(tmp_path, line_extra, ex
     r = CliRunner().invoke(main, ["validate", str(f)])
     assert r.exit_code == 2, r.output
     assert key in r.output and "Traceback" not in r.output
+
+
+def test_a_lateral_displacement_in_metres_or_a_tilt_in_radians_gets_a_plausibility_note(tmp_path):
+    from click.testing import CliRunner
+
+    from settlecheck.cli import main
+
+    small = "lateral_profile_mm = [0, 0.003, 0, 0]\ntilt_profile_mrad = [0, 0, 0.0005, 0]\n"
+    r = CliRunner().invoke(main, ["validate", str(write(tmp_path, project_text(small, "")))])
+    assert r.exit_code == 0, r.output
+    assert "line[0].lateral_profile_mm: value 0.003 mm is below 0.01 mm" in r.stderr and "3 mm?" in r.stderr
+    assert "line[0].tilt_profile_mrad: value 0.0005 mrad is below 0.01 mrad" in r.stderr and "0.5 mrad?" in r.stderr
+    meant = "lateral_profile_mm = [0, 3, 0, 0]\ntilt_profile_mrad = [0, 0, 0.5, 0]\n"
+    (tmp_path / "ok").mkdir()
+    r = CliRunner().invoke(main, ["validate", str(write(tmp_path / "ok", project_text(meant, "")))])
+    assert r.exit_code == 0 and "note:" not in r.stderr

@@ -167,7 +167,7 @@ def _limitations(res: dict, data_sets: list[dict]) -> list[str]:
         )
     if "spatial" in res.get("model_version", ""):
         out.append(
-            "Spatial model simplifications (docs/spatial.md): girders laterally rigid and without torsion; no rail "
+            "Spatial model simplifications: girders laterally rigid and without torsion; no rail "
             "torsion; single-point wheel-rail contact (no two-point or flange-root contact); spin creepage neglected; "
             "lateral bump stops not modelled; car-body lateral acceleration at the CG height (floor height not in "
             "the vehicle sources)."

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from settlecheck.report.deformation_text import scaled_text
 from settlecheck.report.figures import admissible_region
 from settlecheck.units import to_mm, to_mrad
 
@@ -20,10 +21,11 @@ def search_rows(dfm: dict) -> list[dict]:
     rows = []
     for r in [*dfm["components"].values(), *dfm["interaction"]]:
         unit = "mrad" if "critical_mrad" in r else "mm"
+        angle = r.get("angle_deg", 0)
         what = {
             "lateral": "lateral displacement d_y of the bearings",
-            "tilt": "tilt about the track axis",
-        }.get(r["search"], f"t along d_z = t cos {r.get('angle_deg', 0):g}°, d_y = t sin {r.get('angle_deg', 0):g}°")
+            "tilt": "tilt about the track axis at bearing level (pure rotation)",
+        }.get(r["search"], f"settlement and lateral displacement together, direction {angle:g}° from the settlement")
         rows.append(
             {
                 "search": r["search"],
@@ -43,6 +45,7 @@ def search_rows(dfm: dict) -> list[dict]:
                 "miss": r["max_verification_miss"],
                 "fallbacks": r["fallbacks"],
                 "governed_by": r["governed_by"],
+                "scaled": scaled_text(r),
                 "dynamic_critical": r[f"dynamic_critical_{unit}"],
                 "dynamic_rule_id": r["dynamic_rule_id"],
             }
@@ -68,8 +71,10 @@ def deformation_part(res: dict, num) -> dict | None:
     conv = dfm["conventions"]
     table = num.table(
         "deformation",
-        "Critical deformation per component of the settled pier: each search scales its own component with the "
-        "others zero, by the superposition of unit responses verified by full runs (every reached rule); a static "
+        "Critical deformation per component: each search scales its own component of the supports named in "
+        'column "scaled" (the line\'s given profile of that component, else the settled pier) with the other '
+        "components zero — the design deformation held in the base study is not added — by the superposition "
+        "of unit responses verified by full runs (every reached rule); a static "
         "check the component moves (twist by a tilt, the settlement and beam-end limits by a settlement) governs "
         "where it is reached first. "
         f"Tilt: {conv['tilt']}, rail centres {conv['rail_centre_spacing_m']:g} m; lateral: {conv['lateral']}. "
@@ -80,7 +85,7 @@ def deformation_part(res: dict, num) -> dict | None:
     if dfm["interaction"]:
         figure = num.figure(
             "deformation_region",
-            "Admissible region in the (d_y, d_z) plane of the settled pier: the critical points of the rays "
+            "Admissible region in the (d_y, d_z) plane of the supports the rays scale: the critical points of the rays "
             f"({conv['interaction']}) joined by straight lines (between the rays the boundary is interpolated, "
             "not computed).",
             admissible_region(ray_points(dfm)),
