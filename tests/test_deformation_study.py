@@ -328,3 +328,17 @@ def test_a_held_tilt_that_alone_fails_the_twist_is_named_not_an_admissible_settl
 
 def _known_study_none():
     return DeformationResult((), ())
+
+
+def test_the_deformation_table_names_what_each_search_scaled_and_the_tilt_caveat(rp):
+    from settlecheck.report.deformation import deformation_part
+    from settlecheck.report.document import Numbering
+    from settlecheck.report.render import environment
+
+    part = deformation_part({"deformation": _known_study(rp, 9.0).to_json()}, Numbering())
+    tpl = environment().get_template("partials/deformation.html")
+    html = tpl.render(pier_deformation=part, held_deformation=[{"line": "24 m", "text": "held"}])
+    assert "pier 2 (the line&#39;s tilt profile, scaled; line 24 m)" in html or "pier 2 (the line's tilt" in html
+    assert "of the settled pier" not in html and "docs/" not in html and "secant" not in html
+    assert "Design deformation held in the base study" in html and "each scales its own component" in html
+    assert "pure rotation at bearing level" in html and "θ ≈ 0.90 mrad for H = 10 m" in html
