@@ -588,8 +588,9 @@ def admissible_region(points: list[tuple[float, float, bool]], title: str = "") 
         ax.plot([0, p[0]], [0, p[1]], color="#888888", linewidth=0.5, linestyle=":")
     ax.set_xlabel("lateral displacement of the bearings d_y [mm]")
     ax.set_ylabel("settlement d_z [mm]")
-    ax.set_xlim(0, 1.1 * max([p[0] for p in points] + [1e-3]))
-    ax.set_ylim(0, 1.1 * max([p[1] for p in points] + [1e-3]))
+    top_y, top_z = (max([p[i] for p in points] + [1e-3]) for i in (0, 1))
+    ax.set_xlim(-0.04 * top_y, 1.12 * top_y)  # margins: no critical point on the frame
+    ax.set_ylim(-0.04 * top_z, 1.12 * top_z)
     ax.grid(True)
     if title:
         ax.set_title(title)
