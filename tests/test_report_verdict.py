@@ -160,6 +160,9 @@ def test_page_one_states_the_conclusion_with_its_conditions(report):
     col = hdr.index("utilisation")
     for row, s in zip(doc.rows["static-checks"][1:], res["static_checks"]):
         assert row[col] == f"{s['utilisation']:.2f}"
+    # the static rules' notes (the model's limitation, e.g. torsion-free girders) are printed under the table
+    noted = {r["rule_id"] for r in res["rules"] if r["notes"]} & {s["rule_id"] for s in res["static_checks"]}
+    assert noted and all(f'data-notes="{rid}"' in head for rid in noted)
     assert g["rule_id"] in head
 
 
