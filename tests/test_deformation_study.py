@@ -74,7 +74,7 @@ def test_the_pure_settlement_ray_sees_the_vertical_only_excitation(rp, tmp_path)
 
 def test_results_and_report_forms(rp):
     from settlecheck.analysis.cases import Case
-    from settlecheck.report.deformation import deformation_part, ray_points
+    from settlecheck.report.deformation import deformation_part, ray_points, settlement_cap
     from settlecheck.report.document import Numbering
 
     calls = []
@@ -117,6 +117,7 @@ def test_results_and_report_forms(rp):
     assert pts[0] == pytest.approx((0.0, 5.0, True)) and pts[2][0] == pytest.approx(9.0)
     part = deformation_part({"deformation": js}, Numbering())
     assert part["figure"]["svg"].startswith("<svg") and len(part["rows"]) == 5
+    assert settlement_cap(js) == (pytest.approx(5.0), "SD: d_z = 5.00 mm")  # the static cap drawn as its own line
     assert part["rows"][1]["status"] == "reached" and part["rows"][1]["rule_id"] == "TW"
     assert SearchResult("tilt", "mrad", "reached", 2e-3, 5e-3).to_json()["critical_mrad"] == pytest.approx(2.0)
 
@@ -273,7 +274,7 @@ def test_page_one_and_console_name_the_deformation_thresholds_and_the_held_defor
     assert "smallest t* = 10.00 mm" in lines[2]
     assert lines[-1] == (
         "The PASS at the design settlement 3.00 mm holds with the 2 mm lateral displacement of pier 1 and the "
-        "0.5 mrad tilt of pier 2 held in every run."
+        "0.5 mrad tilt of pier 2 held in every run of the base study."
     )
     assert "lateral displacement below 9.00 mm (CB_AY)" in deformation_recommendation(res)[0]
     res["verdict"].update(governed_by="static", governing_rule="X", not_evaluated=[], non_normative=[], caveats=[])

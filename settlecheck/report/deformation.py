@@ -63,6 +63,14 @@ def ray_points(dfm: dict) -> list[tuple[float, float, bool]]:
     return out
 
 
+def settlement_cap(dfm: dict) -> tuple[float, str] | None:
+    """(d_z [mm], rule) of the static settlement limit on the pure-settlement ray (None: no static limit there)."""
+    ray0 = next((r for r in dfm["interaction"] if r["angle_deg"] == 0), None)
+    if ray0 is None or ray0.get("static_critical_mm") is None:
+        return None
+    return float(ray0["static_critical_mm"]), f"{ray0['static_rule_id']}: d_z = {ray0['static_critical_mm']:.2f} mm"
+
+
 def deformation_part(res: dict, num) -> dict | None:
     """The numbered table and figure of the deformation searches (None without ``[deformation]``)."""
     dfm = res.get("deformation")
@@ -88,7 +96,7 @@ def deformation_part(res: dict, num) -> dict | None:
             "Admissible region in the (d_y, d_z) plane of the supports the rays scale: the critical points of the rays "
             f"({conv['interaction']}) joined by straight lines (between the rays the boundary is interpolated, "
             "not computed).",
-            admissible_region(ray_points(dfm)),
+            admissible_region(ray_points(dfm), cap=settlement_cap(dfm)),
             "critical",
         )
     return {"table": table, "figure": figure, "rows": search_rows(dfm)}

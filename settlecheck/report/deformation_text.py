@@ -96,7 +96,7 @@ def held_line(res: dict) -> list[str]:
     statement = (res.get("verdict") or {}).get("statement", "")
     word = "PASS" if statement.startswith("PASS") else "FAIL"
     verb = "holds with" if word == "PASS" else "is found with"
-    return [f"The {word} at the design settlement {d:.2f} mm {verb} {held} held in every run."]
+    return [f"The {word} at the design settlement {d:.2f} mm {verb} {held} held in every run of the base study."]
 
 
 def deformation_lines(res: dict) -> list[str]:

@@ -567,8 +567,9 @@ def critical_vs_speed(panels: list[dict], range_top_mm: float) -> str:
 
 
 @_styled
-def admissible_region(points: list[tuple[float, float, bool]], title: str = "") -> str:
-    """SVG of the admissible region: the polygon through the origin and the rays' critical points [mm]."""
+def admissible_region(points: list[tuple[float, float, bool]], title: str = "", cap: tuple | None = None) -> str:
+    """SVG of the admissible region: the polygon through the origin and the rays' critical points [mm], and
+    ``cap`` = (d_z [mm], rule) the static settlement limit as its own line (None: none)."""
     fig = Figure(figsize=(WIDTH_IN, 3.2))
     ax = fig.add_axes((0.09, 0.14, 0.45, 0.78))
     y = [0.0] + [p[0] for p in points] + [0.0]
@@ -586,10 +587,13 @@ def admissible_region(points: list[tuple[float, float, bool]], title: str = "") 
         )  # fmt: skip
     for p in points:
         ax.plot([0, p[0]], [0, p[1]], color="#888888", linewidth=0.5, linestyle=":")
+    if cap is not None:
+        ax.axhline(cap[0], color=SERIES[2][0], linewidth=1.0, linestyle="-.", label=f"static limit {cap[1]}")
     ax.set_xlabel("lateral displacement of the bearings d_y [mm]")
     ax.set_ylabel("settlement d_z [mm]")
     top_y, top_z = (max([p[i] for p in points] + [1e-3]) for i in (0, 1))
     ax.set_xlim(-0.04 * top_y, 1.12 * top_y)  # margins: no critical point on the frame
+    top_z = max(top_z, cap[0] if cap is not None else 0.0)
     ax.set_ylim(-0.04 * top_z, 1.12 * top_z)
     ax.grid(True)
     if title:
