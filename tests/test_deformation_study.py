@@ -117,7 +117,7 @@ def test_results_and_report_forms(rp):
     assert pts[0] == pytest.approx((0.0, 5.0, True)) and pts[2][0] == pytest.approx(9.0)
     part = deformation_part({"deformation": js}, Numbering())
     assert part["figure"]["svg"].startswith("<svg") and len(part["rows"]) == 5
-    assert settlement_cap(js) == (pytest.approx(5.0), "SD: d_z = 5.00 mm")  # the static cap drawn as its own line
+    assert settlement_cap(js) == (pytest.approx(5.0), "d_z = 5.00 mm (SD)")  # the static cap drawn as its own line
     assert part["rows"][1]["status"] == "reached" and part["rows"][1]["rule_id"] == "TW"
     assert SearchResult("tilt", "mrad", "reached", 2e-3, 5e-3).to_json()["critical_mrad"] == pytest.approx(2.0)
 

@@ -68,7 +68,9 @@ def settlement_cap(dfm: dict) -> tuple[float, str] | None:
     ray0 = next((r for r in dfm["interaction"] if r["angle_deg"] == 0), None)
     if ray0 is None or ray0.get("static_critical_mm") is None:
         return None
-    return float(ray0["static_critical_mm"]), f"{ray0['static_rule_id']}: d_z = {ray0['static_critical_mm']:.2f} mm"
+    return float(
+        ray0["static_critical_mm"]
+    ), f"d_z = {ray0['static_critical_mm']:.2f} mm ({ray0['static_rule_id'].split('.')[-1]})"
 
 
 def deformation_part(res: dict, num) -> dict | None:
