@@ -117,16 +117,19 @@ def test_results_json_interface(tmp_path):
     json.dumps(r)  # JSON-serialisable
 
 
-def test_deterministic_and_cached(tmp_path):
+def test_deterministic_and_cached(tmp_path, monkeypatch):
+    from settlecheck.analysis import execution
+
     rp = load_project(small_project(tmp_path))
-    t0 = time.perf_counter()
     a = run_study(rp, jobs=1, cache_dir=str(tmp_path / "c"), progress=False).results
-    t1 = time.perf_counter()
+    dispatched = []  # tasks handed to a runner while the study reads the cache (work, not wall time: load-proof)
+    original = execution._dispatch
+    monkeypatch.setattr(execution, "_dispatch", lambda todo, *args: (dispatched.extend(todo), original(todo, *args)))
     b = run_study(rp, jobs=1, cache_dir=str(tmp_path / "c"), progress=False).results
-    t2 = time.perf_counter()
+    monkeypatch.undo()
     c = run_study(rp, jobs=1, use_cache=False, progress=False).results
     assert b["execution"]["from_cache"] == b["execution"]["tasks"] and a["execution"]["from_cache"] == 0
-    assert t2 - t1 < 0.5 * (t1 - t0)
+    assert dispatched == []
     for r in (b, c):
         assert r["governing"] == a["governing"]
         assert r["critical"] == a["critical"]
