@@ -299,28 +299,9 @@ def _history(num, study, res: dict) -> dict | None:
     return history
 
 
-def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
-    """Cover, sections, numbered figures and tables and the model sections, to merge into the context.
-
-    Parameters
-    ----------
-    study : StudyResult
-        The finished study with its report data (governing channel, natural frequencies; nothing is simulated
-        or derived here).
-    ctx : dict
-        The context of :func:`settlecheck.report.context.build_context` (results, rules, lines, ...).
-    exc : dict, optional
-        :func:`settlecheck.analysis.excitation_study.excitation_data` of the study (for the excitation figures).
-    """
-    res = ctx["results"]  # the display copy (with the forces of axle-load limits)
-    rp = study.context.rp
-    p = rp.project
-    rep = p.report
-    num = Numbering()
-    secs = [{"id": sid, "number": i + 1, "title": title} for i, (sid, title) in enumerate(SECTIONS)]
-    sec = {s["id"]: s for s in secs}
-
-    # --- tables and figures in order of appearance (the partials place them in the same order)
+def _number_headline_and_model(num: Numbering, study, res: dict, rp, spatial: bool) -> tuple[list, list]:
+    """Number the tables of the headline, project and model sections in order of appearance; the vehicle tables
+    (vertical data, and the spatial data of a spatial study) they number."""
     num.table(
         "summary",
         "Static and dynamic checks: critical settlement, margin factor λ* and the highest utilisation at the design "
@@ -346,7 +327,6 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
             "headline",
         )
     num.table("lines", "Girder lines of the study.", "project")
-    spatial = p.analysis.model == "spatial"
     num.table(
         "model",
         "Components of the spatial train-track-bridge model (35-DOF cars on two rails)."
@@ -380,6 +360,51 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
             f"Lateral, roll and yaw parameters of spatial data set {t['id']} ({t['name']}), every car.",
             "model",
         )
+    return vtabs, stabs
+
+
+def _cover(p, generated: str) -> dict:
+    """The cover page: title, project, document number, revision and dates, signatures and the revisions."""
+    rep = p.report
+    return {
+        "title": rep.title or p.project.name,
+        "project": p.project.name,
+        "description": p.project.description,
+        "document_number": rep.document_number,
+        "revision": rep.revision,
+        "date": generated[:10],
+        "report_written": timestamp(),
+        "prepared_by": rep.prepared_by,
+        "checked_by": rep.checked_by,
+        "approved_by": rep.approved_by,
+        "revisions": [dataclasses.asdict(r) for r in rep.revisions],
+    }
+
+
+def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
+    """Cover, sections, numbered figures and tables and the model sections, to merge into the context.
+
+    Parameters
+    ----------
+    study : StudyResult
+        The finished study with its report data (governing channel, natural frequencies; nothing is simulated
+        or derived here).
+    ctx : dict
+        The context of :func:`settlecheck.report.context.build_context` (results, rules, lines, ...).
+    exc : dict, optional
+        :func:`settlecheck.analysis.excitation_study.excitation_data` of the study (for the excitation figures).
+    """
+    res = ctx["results"]  # the display copy (with the forces of axle-load limits)
+    rp = study.context.rp
+    p = rp.project
+    rep = p.report
+    num = Numbering()
+    secs = [{"id": sid, "number": i + 1, "title": title} for i, (sid, title) in enumerate(SECTIONS)]
+    sec = {s["id"]: s for s in secs}
+
+    # --- tables and figures in order of appearance (the partials place them in the same order)
+    spatial = p.analysis.model == "spatial"
+    vtabs, stabs = _number_headline_and_model(num, study, res, rp, spatial)
     num.table("damping", "Damping assumptions.", "model")
     num.table("loadcases", "Load cases.", "loadcases")
     num.table(
@@ -419,26 +444,13 @@ def build_document(study, ctx: dict, exc: dict | None = None) -> dict:
     for s in secs:
         s["figures"] = [f for f in num.figures.values() if f["section"] == s["id"]]
         s["tables"] = [t for t in num.tables.values() if t["section"] == s["id"]]
-    generated = study.generated
     data_sets = ctx["data_sets"] + (sections.spatial_data_sets(rp) if spatial else [])
     rules = [
         {**r, "evidence_label": EVIDENCE.get(r["evidence"], r["evidence"]), "unit_text": _unit(r["unit"])}
         for r in res["rules"]
     ]
     return {
-        "cover": {
-            "title": rep.title or p.project.name,
-            "project": p.project.name,
-            "description": p.project.description,
-            "document_number": rep.document_number,
-            "revision": rep.revision,
-            "date": generated[:10],
-            "report_written": timestamp(),
-            "prepared_by": rep.prepared_by,
-            "checked_by": rep.checked_by,
-            "approved_by": rep.approved_by,
-            "revisions": [dataclasses.asdict(r) for r in rep.revisions],
-        },
+        "cover": _cover(p, study.generated),
         "draft": rep.draft,
         "sections": secs,
         "sec": sec,

@@ -102,7 +102,7 @@ def decimate(x: np.ndarray, y: np.ndarray, n_buckets: int) -> tuple[np.ndarray, 
     return x[idx], y[idx]
 
 
-def _styled(fn):
+def styled(fn):
     """Run a figure function inside the print style (fonts and sizes apply to every artist it creates)."""
 
     @functools.wraps(fn)
@@ -117,7 +117,7 @@ def _buckets(frac: float = 1.0) -> int:
     return max(50, int(WIDTH_IN * frac * PIXELS_PER_IN))
 
 
-def _svg(fig: Figure) -> str:
+def svg_text(fig: Figure) -> str:
     """Inline SVG text: metadata dropped, element ids prefixed so several figures can share one page."""
     buf = io.StringIO()
     with matplotlib.rc_context(_RC):
@@ -131,7 +131,9 @@ def _svg(fig: Figure) -> str:
     return _REF.sub(lambda m: f"{m.group(1)}{prefix}-{m.group(2)}" if m.group(2) in ids else m.group(0), text)
 
 
-def _grid(nrows: int, ncols: int, panel_h: float, legend: str = "right", top_in: float = 0.3, bottom_in: float = 0.45):
+def panel_grid(
+    nrows: int, ncols: int, panel_h: float, legend: str = "right", top_in: float = 0.3, bottom_in: float = 0.45
+):
     """A figure of nrows x ncols panels with fixed margins [in]; legend space on the right or at the bottom."""
     right_in = LEGEND_IN if legend == "right" else 0.15
     extra_bottom = 0.35 if legend == "bottom" else 0.0
@@ -168,7 +170,7 @@ def _legend(fig: Figure, ax, where: str = "right", ncol: int = 1):
             fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.0), frameon=False, ncol=ncol)
 
 
-@_styled
+@styled
 def deformation_grid(lines: list[dict], settlements_mm, title: str = "") -> str:
     """Rail deformation profiles per settlement, one panel per girder line (the paper's Fig. 6).
 
@@ -182,7 +184,7 @@ def deformation_grid(lines: list[dict], settlements_mm, title: str = "") -> str:
     n = len(lines)
     ncols = 2 if n > 1 else 1
     nrows = (n + ncols - 1) // ncols
-    fig, axes = _grid(nrows, ncols, 1.9)
+    fig, axes = panel_grid(nrows, ncols, 1.9)
     for k, ln in enumerate(lines):
         ax = axes.flat[k]
         x, unit = ln["_x"], ln["_unit"]
@@ -204,7 +206,7 @@ def deformation_grid(lines: list[dict], settlements_mm, title: str = "") -> str:
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     _legend(fig, axes.flat[0])
-    return _svg(fig)
+    return svg_text(fig)
 
 
 def deformation_profiles(line: dict, settlements_mm, title: str) -> str:
@@ -212,10 +214,10 @@ def deformation_profiles(line: dict, settlements_mm, title: str) -> str:
     return deformation_grid([line], settlements_mm, title)
 
 
-@_styled
+@styled
 def irregularity_sample(sample, spectrum, band_m, title: str) -> str:
     """Irregularity sample (top) and its Welch PSD against the target spectrum (bottom) (Fig. 5)."""
-    fig, axes = _grid(2, 1, 1.9)
+    fig, axes = panel_grid(2, 1, 1.9)
     ax1, ax2 = axes[:, 0]
     xd, zd = decimate(sample.x, to_mm(sample.z), _buckets())
     ax1.plot(xd, zd, color="black", linewidth=0.6, label="sample")
@@ -243,7 +245,7 @@ def irregularity_sample(sample, spectrum, band_m, title: str) -> str:
         axis.set_major_formatter(matplotlib.ticker.FuncFormatter(_pow10))
         axis.set_minor_locator(matplotlib.ticker.NullLocator())
     _legend(fig, ax2)
-    return _svg(fig)
+    return svg_text(fig)
 
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
@@ -257,7 +259,7 @@ def _pow10(v: float, _pos=None) -> str:
     return f"10{str(e).translate(_SUPERSCRIPT)}" if abs(np.log10(v) - e) < 1e-9 else ""
 
 
-@_styled
+@styled
 def index_grid(panels: list[dict], nrows: int, ncols: int, title: str = "") -> str:
     """Index against settlement per speed, one panel per (girder line, rule) (the paper's Figs. 7-8).
 
@@ -267,7 +269,7 @@ def index_grid(panels: list[dict], nrows: int, ncols: int, title: str = "") -> s
         ``title``; ``series``: {label: (settlement [mm], utilisation value/limit [-])}; ``critical``:
         {label: d* [mm] or None}; ``limit_label`` (limit with its unit).
     """
-    fig, axes = _grid(nrows, ncols, 1.6, top_in=0.4)
+    fig, axes = panel_grid(nrows, ncols, 1.6, top_in=0.4)
     labelled = None
     for ax, p in zip(axes.flat, panels):
         if p is None:
@@ -304,7 +306,7 @@ def index_grid(panels: list[dict], nrows: int, ncols: int, title: str = "") -> s
         ax.set_visible(False)
     if labelled is not None:
         _legend(fig, labelled)
-    return _svg(fig)
+    return svg_text(fig)
 
 
 def index_vs_settlement(
@@ -319,7 +321,7 @@ def index_vs_settlement(
     return index_grid([{"title": title, "series": util, "critical": critical or {}, "limit_label": f"{limit:g}"}], 1, 1)
 
 
-@_styled
+@styled
 def governing_history(h) -> str:
     """Time histories of the governing case along the governing car's path.
 
@@ -331,7 +333,7 @@ def governing_history(h) -> str:
         ``settled_x`` [m], wheel forces of the governing car ``wheel_force`` [N] against ``wheel_x`` [m], its
         ``static_wheel_load`` [N], girder mid-span displacements ``girder_disp`` [m] against ``x``, labels.
     """
-    fig, axes = _grid(3, 1, 1.55)
+    fig, axes = panel_grid(3, 1, 1.55)
     ax1, ax2, ax3 = axes[:, 0]
     nb = _buckets()
     for ax in (ax1, ax2, ax3):
@@ -375,7 +377,7 @@ def governing_history(h) -> str:
         ax.set_xlim(h.x[0], h.x[-1])
     for ax in (ax1, ax2, ax3):
         _legend_at(fig, ax)
-    return _svg(fig)
+    return svg_text(fig)
 
 
 def transition_wheel_forces(h: dict) -> str:
@@ -387,7 +389,7 @@ def transition_wheel_forces(h: dict) -> str:
         From :func:`settlecheck.report.transition.trace_figure_data`: ``x_wheel`` [m] and ``wheel_kN`` [kN] per
         wheel, ``p0_kN``, ``zone`` [m], ``boundaries`` [(x [m], stack before, stack after)], ``supports_x`` [m].
     """
-    fig, axes = _grid(2, 1, 1.7)
+    fig, axes = panel_grid(2, 1, 1.7)
     nb = _buckets()
     lo = min(b[0] for b in h["boundaries"]) - 40.0
     hi = max(b[0] for b in h["boundaries"]) + 40.0
@@ -419,7 +421,7 @@ def transition_wheel_forces(h: dict) -> str:
         ax.set_ylabel("wheel-rail force [kN]")
         ax.set_xlabel("wheel position along the line [m]")
         _legend_at(fig, ax)
-    return _svg(fig)
+    return svg_text(fig)
 
 
 def _legend_at(fig: Figure, ax):
@@ -432,11 +434,11 @@ def _legend_at(fig: Figure, ax):
         fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(x, ax.get_position().y1), frameon=False)
 
 
-@_styled
+@styled
 def time_histories(res, title: str) -> str:
     """Car-body accelerations of the first car, wheel forces and girder mid-span displacements of a run
     against time (``settlecheck simulate``)."""
-    fig, axes = _grid(3, 1, 1.55)
+    fig, axes = panel_grid(3, 1, 1.55)
     ax1, ax2, ax3 = axes[:, 0]
     nb = _buckets()
     for i, (k, lab) in enumerate(((1, "car 1, over front bogie"), (2, "car 1, over rear bogie"), (0, "car 1, centre"))):
@@ -463,10 +465,10 @@ def time_histories(res, title: str) -> str:
     ax3.set_xlabel("time [s]")
     for ax in (ax1, ax2, ax3):
         _legend_at(fig, ax)
-    return _svg(fig)
+    return svg_text(fig)
 
 
-@_styled
+@styled
 def tornado(base_mm: float, bars: list[tuple[str, float | None]], title: str, range_top_mm: float) -> str:
     """Tornado chart of the governing case: one bar per variant, d*(variant) - d*(base) [mm], sorted by
     magnitude (largest on top), each labelled with the variant's d*.
@@ -484,7 +486,7 @@ def tornado(base_mm: float, bars: list[tuple[str, float | None]], title: str, ra
     """
     rows = [(name, (range_top_mm if d is None else d) - base_mm, d) for name, d in bars]
     rows.sort(key=lambda r: abs(r[1]))
-    fig, axes = _grid(1, 1, max(0.9, 0.28 * len(rows) + 0.3), legend="none", bottom_in=0.5)
+    fig, axes = panel_grid(1, 1, max(0.9, 0.28 * len(rows) + 0.3), legend="none", bottom_in=0.5)
     fig.subplots_adjust(left=2.3 / WIDTH_IN, right=1 - 0.9 / WIDTH_IN)
     ax = axes[0, 0]
     y = np.arange(len(rows))
@@ -517,10 +519,10 @@ def tornado(base_mm: float, bars: list[tuple[str, float | None]], title: str, ra
     ax.set_title(title, loc="left")
     ax.grid(True, axis="x")
     ax.grid(False, axis="y")
-    return _svg(fig)
+    return svg_text(fig)
 
 
-@_styled
+@styled
 def critical_vs_speed(panels: list[dict], range_top_mm: float) -> str:
     """Critical settlement against speed, one panel per train, one line style and marker per girder line;
     speeds where no rule is reached are drawn as an upward arrow at the range top.
@@ -534,7 +536,7 @@ def critical_vs_speed(panels: list[dict], range_top_mm: float) -> str:
     """
     ncols = 2 if len(panels) > 1 else 1
     nrows = -(-len(panels) // ncols)
-    fig, axes = _grid(nrows, ncols, 1.7)
+    fig, axes = panel_grid(nrows, ncols, 1.7)
     labelled = None
     for ax, p in zip(axes.flat, panels):
         for i, (line, (v, d)) in enumerate(p["lines"].items()):
@@ -563,10 +565,10 @@ def critical_vs_speed(panels: list[dict], range_top_mm: float) -> str:
         ax.set_visible(False)
     if labelled is not None:
         _legend(fig, labelled)
-    return _svg(fig)
+    return svg_text(fig)
 
 
-@_styled
+@styled
 def admissible_region(points: list[tuple[float, float, bool]], title: str = "", cap: tuple | None = None) -> str:
     """SVG of the admissible region: the polygon through the origin and the rays' critical points [mm], and
     ``cap`` = (d_z [mm], rule) the static settlement limit as its own line (None: none)."""
@@ -599,4 +601,4 @@ def admissible_region(points: list[tuple[float, float, bool]], title: str = "", 
     if title:
         ax.set_title(title)
     ax.legend(loc="upper left", bbox_to_anchor=(1.03, 1.0), frameon=False)
-    return _svg(fig)
+    return svg_text(fig)

@@ -32,12 +32,12 @@ WORST_ROWS = 20
 """Rows of the worst-locations table beyond the failing ones [-]."""
 
 
-@figures._styled
+@figures.styled
 def utilisation_figure(result: MonitoringResult) -> str:
     """Utilisation along the chainage per survey: static (top) and dynamic (bottom) panels, SVG text."""
     dyn = result.dynamic_utilisation
     nrows = 1 if dyn is None else 2
-    fig, axes = figures._grid(nrows, 1, 1.7, legend="right")
+    fig, axes = figures.panel_grid(nrows, 1, 1.7, legend="right")
     ch_km = to_km(result.line.chainages)
     names = result.surveys.surveys
     panels = [("static", np.stack([s.max_utilisation for s in result.static.surveys]))]
@@ -68,7 +68,7 @@ def utilisation_figure(result: MonitoringResult) -> str:
         ax.set_ylim(bottom=0)
     axes[-1, 0].set_xlabel("chainage [km]")
     _legend_small(fig, axes[0, 0], n)
-    return figures._svg(fig)
+    return figures.svg_text(fig)
 
 
 def _legend_small(fig: Figure, ax, n: int) -> None:
@@ -92,7 +92,7 @@ def hot_spot_figure(result: MonitoringResult, spot) -> str:
     end = gate_date + np.timedelta64(int(months * 30.44), "D")
     other = [s for s in spot.states if s.mode.kind != "uniform"]
     ncols = 2 if other else 1
-    fig, axes = figures._grid(1, ncols, 1.9, legend="bottom")
+    fig, axes = figures.panel_grid(1, ncols, 1.9, legend="bottom")
     ax = axes[0, 0]
     uni = next((r for r in result.static.rules if r.index == "pier_uniform_settlement"), None)
     colors = ["#1f5fa8", "#b8322a", "#2a8a3e", "#8a5a2a", "#6a3d9a", "#444444", "#c06000", "#008080"]
@@ -139,7 +139,7 @@ def hot_spot_figure(result: MonitoringResult, spot) -> str:
     for axx in axes[0]:
         axx.tick_params(axis="x", labelrotation=30)
     ax.legend(loc="upper left", fontsize=6, ncol=2)
-    return figures._svg(fig)
+    return figures.svg_text(fig)
 
 
 def _combination(forecasts, coeffs, dates) -> tuple[np.ndarray, np.ndarray]:
