@@ -10,6 +10,7 @@ import numpy as np
 
 from settlecheck.analysis import sweep
 from settlecheck.analysis.cases import Case, evaluation_zone
+from settlecheck.analysis.catalogue import TWIST
 from settlecheck.analysis.results import GroupResult
 from settlecheck.analysis.threshold import NOT_REACHED
 from settlecheck.analysis.twist import twist_inputs
@@ -79,7 +80,8 @@ def _with_held_cause(row: StaticCheck, a: ActiveRule, lc, twist) -> StaticCheck:
     """A twist check with its base length, and, where the held design deformation alone exceeds the limit (critical
     settlement 0), what is held and whether the settlement moves the twist at all."""
     row = dataclasses.replace(row, base_length=a.rule.base_length_m)
-    if row.critical_settlement != 0.0 or a.rule.index != "track_twist":
+    static_twist = a.entry is not None and a.entry.evaluation == TWIST and not a.entry.needs_spatial
+    if row.critical_settlement != 0.0 or not static_twist:
         return row
     held = [(sup, lat, tilt) for ln, sup, lat, tilt in line_held(lc.line) if tilt != 0.0]
     cause = "the held tilt of " + " and ".join(sup for sup, _, _ in held) if held else "the held cross level"
