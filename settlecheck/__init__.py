@@ -16,7 +16,7 @@ The Python API (docs/api.md)::
 The names below are imported on first use, so ``import settlecheck`` stays light.
 """
 
-__version__ = "0.4.0"
+__version__ = "0.5.0"
 MODEL_VERSION = "vertical-4"
 """Bumped whenever a change alters numbers; part of every cache key."""
 SPATIAL_MODEL_VERSION = "spatial-3"
