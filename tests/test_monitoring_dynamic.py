@@ -60,10 +60,10 @@ verify_margin = {margin}
 restriction_step_kmh = 25.0
 restriction_min_kmh = {restriction_min}
 verify_worst = {verify_worst}
-"""
+{monitor_extra}"""
 
 
-def write_line(d, overrides="", margin=0.8, settled_mm=24.0, restriction_min=250.0, verify_worst=3):
+def write_line(d, overrides="", margin=0.8, settled_mm=24.0, restriction_min=250.0, verify_worst=3, monitor_extra=""):
     """A trimmed line with three surveys: a ``settled_mm`` settlement of P003 (24 mm: a static failure), small
     ones elsewhere."""
     d.mkdir(parents=True, exist_ok=True)
@@ -83,7 +83,13 @@ def write_line(d, overrides="", margin=0.8, settled_mm=24.0, restriction_min=250
             s = f * (0.3 * (k % 3) + (settled_mm if pid == SETTLED else 0.0))
             srows.append(f"{lab},{pid},{date},{s:.2f},{s + 0.4 * f:.2f}")
     (d / "surveys.csv").write_text("\n".join(srows) + "\n")
-    text = LINE.format(overrides=overrides, margin=margin, restriction_min=restriction_min, verify_worst=verify_worst)
+    text = LINE.format(
+        overrides=overrides,
+        margin=margin,
+        restriction_min=restriction_min,
+        verify_worst=verify_worst,
+        monitor_extra=monitor_extra,
+    )
     (d / "line.toml").write_text(text)
     return d / "line.toml"
 
@@ -342,13 +348,19 @@ def test_speed_restriction_of_a_dynamic_failure(tmp_path):
     within the static limits), the location fails dynamically and gets the highest speed of the 25 km/h search
     (down to 300 km/h) at which every dynamic rule holds, confirmed by full runs of both rails."""
     d = tmp_path / "a"
-    first = run_monitoring(write_line(d, settled_mm=4.5, verify_worst=0, margin=1.0), jobs=1)
+    # the window pinned at two spans: the lowered limit makes the window check's floor (0.01 of the limit) stricter,
+    # and a wider window would change the value the limit was set from (tests/test_monitoring_dynamic.py tests
+    # the window choice itself)
+    pinned = "window_max_spans = 2\n"
+    first = run_monitoring(write_line(d, settled_mm=4.5, verify_worst=0, margin=1.0, monitor_extra=pinned), jobs=1)
     k = first.line.index(SETTLED)
     assert first.verdicts[k].status == "pass"
     cb = first.dynamic[0].utilisation["CN.TB10621.CB_AZ"][-1]
     value = cb[k] * 0.13  # in g (the rule's unit)
     override = f"[rules.overrides]\n'CN.TB10621.CB_AZ' = {0.98 * value:.6f}\n"
-    line = write_line(d, overrides=override, settled_mm=4.5, restriction_min=300.0, verify_worst=0, margin=1.0)
+    line = write_line(
+        d, overrides=override, settled_mm=4.5, restriction_min=300.0, verify_worst=0, margin=1.0, monitor_extra=pinned
+    )
     res = run_monitoring(line, jobs=1)
     assert res.verdicts[k].status == "fail"
     row = next(r for r in res.restrictions if r.pier == SETTLED)

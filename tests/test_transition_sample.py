@@ -40,7 +40,7 @@ def test_transition_sample_runs_end_to_end_with_the_wheel_forces_across_the_tran
     for r in rules.split("<tr>")[2:]:
         cells = [re.sub(r"<[^>]+>", "", c) for c in re.findall(r"<td[^>]*>(.*?)</td>", r, flags=re.S)]
         status[cells[0]] = cells[-1]
-    assert status["CN.TB10621.SETTLE_DIFF_BAL"] == "not applicable to this study's track type"
+    assert status["CN.TB10621.SETTLE_DIFF_BAL"] == "not applicable to this study's speeds or track type"
     assert status["CN.TB10621.SETTLE_DIFF_SLAB"].startswith("static check (Section 1, Table")
     # the extremes at each boundary and level, from results.json: the stiffness step unloads the wheels more than
     # the baseline without it (the same irregular track with the stack the train comes from everywhere)
